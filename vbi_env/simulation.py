@@ -150,22 +150,22 @@ def static_envelope(system: CoupledSystem, member: int = 0, n_positions: int = 8
     vehicles with the sign of the larger-magnitude sum (all vehicles at their
     worst positions at once - an upper bound of the simultaneous static
     effect).  Shape (E,)."""
-    S, K = system.tables, system.kin
-    L = S.length
-    xg = np.linspace(0.0, L, S.phi.shape[1])
-    hi = np.zeros(S.inf_effect.shape[0])
+    V, Bt, Ef, K = system.tables.vehicle, system.tables.bridge, system.tables.effect, system.kin
+    L = Bt.length
+    xg = np.linspace(0.0, L, Bt.phi.shape[1])
+    hi = np.zeros(Ef.influence.shape[0])
     lo = np.zeros_like(hi)
     for v, sl in enumerate(system.wheel_slices):
-        xi = S.wheel_xi[sl]
+        xi = V.wheel_xi[sl]
         s = np.linspace(0.0, L - xi.min(), n_positions)
         x = K.x_entry[member, v] + K.direction[member, v] * (s[:, None] + xi[None, :])   # (P, w)
         on = (x >= 0) & (x <= L)
         lines = K.wheel_line[member, sl]
-        P = S.static_load[sl]
+        P = V.static_load[sl]
         for e in range(hi.size):
             vals = np.zeros_like(x)
             for k, line in enumerate(lines):
-                vals[:, k] = np.interp(x[:, k], xg, S.inf_effect[e, line])
+                vals[:, k] = np.interp(x[:, k], xg, Ef.influence[e, line])
             total = (vals * on * P).sum(axis=1)
             hi[e] += max(total.max(), 0.0)
             lo[e] += min(total.min(), 0.0)
@@ -213,7 +213,7 @@ def _results(scenarios, system: CoupledSystem, monitor: Monitor, wall_s: float, 
         out.append(Result(
             sc, effects, nanmax_or_none(dafs[b]), daf_obj if sc.search.objective == "daf" else peak_obj,
             sc.search.objective, peak_obj, float(fmax) if np.isfinite(fmax) else 0.0,
-            float(fmin) if np.isfinite(fmin) else 0.0, bool(monitor.lift_off[b] and system.tables.unilateral),
+            float(fmin) if np.isfinite(fmin) else 0.0, bool(monitor.lift_off[b] and system.tables.options.unilateral),
             int(system.n_steps[b]),
             float(system.n_steps[b] * system.dt_s), wall_s, [float(z) for z in system.bridge.damping_ratio],
             hist, system, b))
@@ -226,8 +226,8 @@ def run_system(system: CoupledSystem, record_history: bool = False):
     y = system.initial_state()
     t = system.t0_s.copy()
     steps_left = system.n_steps.copy()
-    monitor = Monitor.empty(B, len(system.effects), system.tables.wheel_xi.size)
-    history = (History.empty(B, int(steps_left.max()) + 1, system.n_state, system.tables.wheel_xi.size,
+    monitor = Monitor.empty(B, len(system.effects), system.n_wheels)
+    history = (History.empty(B, int(steps_left.max()) + 1, system.n_state, system.n_wheels,
                              len(system.effects)) if record_history else None)
     advance(system, y, t, int(steps_left.max()), steps_left, monitor, history, observe_end=True)
     return monitor, history

@@ -118,8 +118,8 @@ def case_yang_yau():
     t_sim = h["time_s"]
     on = (t_sim >= 0) & (t_sim <= L / v)
     u_sim = np.interp(t_ref, t_sim[on], h["effect_dyn"][on, 0])
-    nq, nm = 1, r.system.tables.omega.size
-    acc_sim = np.gradient(h["state"][:, nq + nm], t_sim)          # body velocity -> acceleration
+    body_v = r.system.layout.vehicle_v.start                       # the sprung mass's velocity
+    acc_sim = np.gradient(h["state"][:, body_v], t_sim)             # -> acceleration
     a_sim = np.interp(t_ref, t_sim, acc_sim)
     hist_err = np.max(np.abs(u_sim - u_ref)) / np.max(np.abs(u_ref))
     return [
@@ -146,7 +146,8 @@ def quasi_static_truck(system, positions_s, member=0, effect=0):
     deflected deck at front-axle travels ``positions_s`` (m): solves vehicle
     equilibrium and wheel compatibility with the full static flexibility
     (no modes).  Returns the effect values."""
-    S, K, br = system.tables, system.kin, system.bridge
+    S, K, br = system.tables.vehicle, system.kin, system.bridge
+    L = system.tables.bridge.length
     vals = []
     Bs = np.zeros((S.bs_idx.shape[0], S.minv.shape[0]))
     Bw = np.zeros((S.bw_idx.shape[0], S.minv.shape[0]))
@@ -158,7 +159,7 @@ def quasi_static_truck(system, positions_s, member=0, effect=0):
     eff = system.effects[effect]
     for s in positions_s:
         x = K.x_entry[member, S.wheel_vehicle] + K.direction[member, S.wheel_vehicle] * (s + S.wheel_xi)
-        on = (x >= 0) & (x <= S.length)
+        on = (x >= 0) & (x <= L)
         y = np.zeros_like(x)                     # beam bridges: y is ignored
         flex = br.flexibility(x, y, x, y) * on[None, :] * on[:, None]
         kt = S.tyre_k

@@ -1,313 +1,480 @@
-"""Per-step physics of the coupled vehicle-bridge system, compiled with numba.
+"""Per-step physics of the coupled vehicle-bridge system, batch-first (numba).
 
-One call evaluates, for one batch member, everything the integrator needs at
-time ``t`` and state ``y = [q_veh, q_bridge, q_veh', q_bridge']``:
+Every function here works on a *block* of ``LANES`` batch members at once:
+arrays carry the members on their last, contiguous axis (structure of
+arrays), so the arithmetic of the inner ``for l in range(LANES)`` loops is
+the same for every lane and LLVM vectorises it across crossings (SIMD).
+Wheels on or off the deck are masks (``on = 0 / 1``), not branches.
 
-1. wheel kinematics ``x_w = x_entry + dir (s + xi_w)`` along fixed lanes,
-2. bridge deflection at the wheels ``u = sum_j q_j Phi_j(x_w)`` (and its
-   total time derivative, including ``v dPhi/dx``), road ``r``, ``r' v``,
-3. wheel forces ``F = P + k_t d + c_t d'``, ``d = r - u - z_w``, with the
-   quasi-static residual ``u_res = sum_k R_u(x_w, x_k) F_k`` solved by
-   fixed-point iteration (the algebraic loop of model-spec section 4) and
-   ``F = max(F, 0)`` for unilateral contact,
-4. vehicle accelerations ``M q'' = -B_s^T f_s + B_w^T (F - P)`` with the
-   regularised Coulomb friction law of :func:`friction_force`,
-5. modal accelerations ``q_j'' = -2 zeta w q_j' - w^2 q_j + sum_w J_w F_w Phi_j / M_j``.
+For a block at times ``t[l]`` and states ``y[:, l]`` (``y = [q_veh, q_bridge,
+q_veh', q_bridge']``, :class:`~vbi_env.coupling.system.StateLayout`):
+
+1. :func:`time_part` - everything that depends on the time only (the travel
+   is prescribed): wheel positions ``x_w = x_entry + dir (s + xi_w)``, mode
+   shapes and slopes at the wheels, the low-rank residual shapes ``psi``,
+   the road ``r``, ``r'``, each vehicle's acceleration;
+2. :func:`wheel_forces` - ``F = P + k_t d + c_t d'`` with ``d = r - u - z_w``
+   and the quasi-static residual deflection ``u_res = sum_m psi_m g_m``,
+   ``g_m = s_m sum_w psi_m(x_w) F_w``: the wheel-wheel residual flexibility
+   in low-rank form ``R ~ Psi S Psi^T`` (cost linear in the wheels), the
+   algebraic loop solved by ``n_iter`` fixed-point sweeps, ``F = max(F, 0)``
+   for unilateral contact;
+3. :func:`rhs` - vehicle accelerations ``M q'' = -B_s^T f_s + B_w^T (F - P)
+   + g_long a`` (regularised Coulomb friction :func:`friction_force`, the
+   d'Alembert forces of longitudinal acceleration) and modal accelerations
+   ``q_j'' = -2 zeta w q_j' - w^2 q_j + sum_w on_w F_w Phi_j / M_j``;
+4. :func:`effect_values` - ``E = sum_j q_j E_j + sum_w on_w F_w R_E(x_w)`` and
+   the crawl ``E_st = sum_w on_w P_w I_E(x_w)`` with the *exact* residual
+   influence lines of the effects (model-spec sections 4 and 6).
 
 The tyre dashpot sees the total rate of the compression along the moving
 contact, ``d' = v r'(x) - (sum_j q_j' Phi_j + v q_j dPhi_j/dx) - z_w'``; the
 rate of the (small, quasi-static) residual deflection is left out of ``d'``
 - its effect is inside the 3-modes-plus-correction vs 40-modes check of the
-verification suite (0.3 % on moments).
+verification suite.
 
-Tables are sampled on uniform grids over the deck (``x = k * dx``) per
-wheel line (a line = one lateral position ``y``) and linearly interpolated,
-so no mesh is searched during a step.
+Tables are sampled on uniform grids per wheel line (a line = one lateral
+position ``y``) and linearly interpolated, so no mesh is searched in a step.
 """
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
-FASTMATH = False
+#: LLVM fast-math flags of the kernels: contraction into FMA and reassociation
+#: (vectorised reductions), never the no-NaN / no-inf assumptions (the
+#: divergence check relies on NaN).
+FAST = {"contract", "reassoc", "nsz"}
+
+#: Batch members per block: the SIMD width of the kernels (8 doubles = one
+#: AVX-512 register, two AVX2 registers).  The kernels take the width as a
+#: tuple ``lanes`` of that length (:func:`lanes_of`): its length is a
+#: compile-time constant, so the lane loops have constant trip counts (fully
+#: vectorised for 8, eliminated for a lone member), one compiled
+#: specialisation per width.
+LANES = 8
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+def lanes_of(width: int) -> tuple:
+    """The ``lanes`` argument of the kernels for a block of ``width`` members."""
+    return (0,) * int(width)
+
+
+@nb.njit(cache=True, inline="always")
+def lane_count(lanes, n):
+    """Lanes of a block: the constant 1 for a lone member (its lane loops
+    vanish), else ``n`` at run time (LLVM vectorises runtime-count loops
+    with alias checks better than fully unrolled constant-count ones)."""
+    if len(lanes) == 1:
+        return 1
+    return n
+
+_LN2 = 0.6931471805599453
+_INV_LN2 = 1.4426950408889634
+_TANH_SATURATION = 20.0     # tanh(20) = 1 - 8.5e-18: 1 to double precision
+
+
+# ------------------------------------------------------------ friction law
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def _expm1_neg(y):
+    """``exp(-y) - 1`` for ``0 <= y <= 40`` in plain arithmetic (vectorisable:
+    numba's ``math.exp`` is a scalar libm call without SVML).
+
+    ``y = n ln2 + r`` with ``|r| <= ln2 / 2``; ``exp(-r) - 1`` by its Taylor
+    series to degree 14 (truncation < 1e-19), ``2^-n`` from the bits of n.
+    """
+    n = int(y * _INV_LN2 + 0.5)
+    r = y - n * _LN2
+    # exp(-r) - 1 = -r (1 - r/2 (1 - r/3 (1 - ...)))
+    p = 1.0 - r / 14.0
+    p = 1.0 - r / 13.0 * p
+    p = 1.0 - r / 12.0 * p
+    p = 1.0 - r / 11.0 * p
+    p = 1.0 - r / 10.0 * p
+    p = 1.0 - r / 9.0 * p
+    p = 1.0 - r / 8.0 * p
+    p = 1.0 - r / 7.0 * p
+    p = 1.0 - r / 6.0 * p
+    p = 1.0 - r / 5.0 * p
+    p = 1.0 - r / 4.0 * p
+    p = 1.0 - r / 3.0 * p
+    p = 1.0 - r / 2.0 * p
+    q = -r * p
+    two = 1.0                               # 2^-n, n in [0, 63]
+    two *= 0.5 if (n & 1) else 1.0
+    two *= 0.25 if (n & 2) else 1.0
+    two *= 0.0625 if (n & 4) else 1.0
+    two *= 0.00390625 if (n & 8) else 1.0
+    two *= 1.52587890625e-05 if (n & 16) else 1.0
+    two *= 2.3283064365386963e-10 if (n & 32) else 1.0
+    return two * q + (two - 1.0)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def tanh(x):
+    """``tanh(x)`` to about 1 ulp in plain arithmetic (vectorisable)."""
+    y = min(2.0 * abs(x), 2.0 * _TANH_SATURATION)
+    em1 = _expm1_neg(y)                     # exp(-2|x|) - 1, no cancellation
+    t = -em1 / (2.0 + em1)
+    return t if x >= 0.0 else -t
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 def friction_force(rate_mps, f_pull_N, f_comp_N, v_reg_mps):
     """Regularised Coulomb friction (tension positive) of a suspension element.
 
-    ``f = F_pull * max(tanh(v / v_reg), 0) + F_comp * min(tanh(v / v_reg), 0)``:
+    ``f = F_pull max(tanh(v / v_reg), 0) + F_comp min(tanh(v / v_reg), 0)``:
     the force opposes the extension rate ``v`` with level ``F_pull`` in
-    extension and ``F_comp`` in compression, so ``f * v >= 0`` (it always
+    extension and ``F_comp`` in compression, so ``f v >= 0`` (it always
     dissipates).  ``v_reg <= 0`` switches friction off.
     """
     if v_reg_mps <= 0.0:
         return 0.0
-    s = math.tanh(rate_mps / v_reg_mps)
-    if s > 0.0:
-        return f_pull_N * s
-    return f_comp_N * s
+    s = tanh(rate_mps / v_reg_mps)
+    return f_pull_N * max(s, 0.0) + f_comp_N * min(s, 0.0)
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
-def _interp_index(x, dx, n):
-    """Cell index and fraction of ``x`` on the grid ``k * dx``, k = 0..n-1."""
-    g = x / dx
-    i = int(math.floor(g))
-    if i < 0:
-        return 0, 0.0
-    if i >= n - 1:
-        return n - 2, 1.0
+# ----------------------------------------------------------- block scratch
+class TimePart(NamedTuple):
+    """Time-only quantities of a block at one time (W = lanes)."""
+
+    x_m: np.ndarray             # (nw, W) wheel positions along the deck
+    xdot_mps: np.ndarray        # (nw, W) their rates (direction x speed)
+    on: np.ndarray              # (nw, W) 1.0 on the deck, 0.0 off
+    phi: np.ndarray             # (nw, N, W) mode shapes at the wheels (0 off the deck)
+    dphi: np.ndarray            # (nw, N, W) mode slopes
+    psi: np.ndarray             # (nw, M, W) low-rank residual shapes (0 off the deck)
+    cell: np.ndarray            # (nw, W) int: deck-table cell of each wheel
+    frac: np.ndarray            # (nw, W) fraction in it
+    road_m: np.ndarray          # (nw, W) road height r
+    road_rate_mps: np.ndarray   # (nw, W) v r'(x)
+    accel_mps2: np.ndarray      # (nv, W) vehicle accelerations
+
+
+class StageWork(NamedTuple):
+    """Right-hand-side scratch of a block."""
+
+    force_N: np.ndarray         # (nw, W) wheel forces of the last evaluation
+    force0_N: np.ndarray        # (nw, W) without the residual deflection
+    g: np.ndarray               # (M, W) residual coordinates
+    gen: np.ndarray             # (nq, W) generalised vehicle forces
+
+
+def make_time_part(S, lanes):
+    nw = S.vehicle.wheel_xi.shape[0]
+    nv = S.vehicle.n_vehicles
+    nm = S.bridge.omega.shape[0]
+    nr = S.bridge.psi.shape[2]
+    return TimePart(np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nw, lanes)),
+                    np.zeros((nw, nm, lanes)), np.zeros((nw, nm, lanes)), np.zeros((nw, nr, lanes)),
+                    np.zeros((nw, lanes), dtype=np.int64), np.zeros((nw, lanes)),
+                    np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nv, lanes)))
+
+
+def make_stage_work(S, lanes):
+    nw = S.vehicle.wheel_xi.shape[0]
+    nq = S.vehicle.minv.shape[0]
+    nr = S.bridge.psi.shape[2]
+    return StageWork(np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nr, lanes)),
+                     np.zeros((max(nq, 1), lanes)))
+
+
+make_time_part_jit = nb.njit(cache=True)(make_time_part)
+make_stage_work_jit = nb.njit(cache=True)(make_stage_work)
+
+
+# ------------------------------------------------------------- time part
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def _cell(x, dx, n):
+    """Cell index and fraction of ``x`` on the grid ``k dx``, k = 0..n-1 (clamped)."""
+    g = min(max(x / dx, 0.0), n - 1.0)
+    i = min(int(g), n - 2)
     return i, g - i
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
-def make_work(S):
-    """Per-member scratch arrays of :func:`evaluate_ws` (allocate once, reuse).
+@nb.njit(cache=True, error_model="numpy", fastmath=FAST)
+def vehicle_travel(t, members, K, s_out, v_out, a_out):
+    """Front-axle travel (m), speed (m/s) and acceleration (m/s^2) of every
+    vehicle of the block's members at their times ``t`` (W,): outputs (nv, W).
 
-    The time-only part (wheel kinematics, mode shapes at the wheels, road,
-    residual-flexibility matrix among the wheels on the deck) is cached in
-    ``tw[0]`` = its time and is recomputed only when ``t`` changes: RK4
-    stages 2 and 3 share a time, and stage 4 of a step is stage 1 of the
-    next, so it is computed twice per step instead of four times.  The
-    kinematics (``Kinematics``) must not change while a work set is in use
-    (call :func:`reset_work` after changing them).
+    Each vehicle's travel is a chain of segments starting at ``seg_t``: a
+    constant acceleration ``a`` (``s = s_k + v_k tau + a tau^2 / 2``) or,
+    where ``seg_g != 0``, a speed linear in the travel (``dv/ds = g``:
+    ``v = v_k e^{g tau}``, ``s = s_k + v_k (e^{g tau} - 1) / g``).
     """
-    nq = S.minv.shape[0]
-    nm = S.omega.shape[0]
-    nw = S.wheel_xi.shape[0]
-    tw = np.full(2, np.nan)                 # [cached time, n_on]
-    iw = np.zeros((nw, 2), dtype=np.int64)  # [deck table cell, residual grid cell]
-    fw = np.zeros((nw, 2))                  # fractions in those cells
-    onl = np.zeros(nw, dtype=np.int64)      # wheels on the deck, ascending
-    xdot = np.zeros(nw)
-    phiw = np.zeros((nw, max(nm, 1)))
-    dphiw = np.zeros((nw, max(nm, 1)))
-    road = np.zeros((nw, 2))                # r, r' (slope)
-    R = np.zeros((nw, nw))                  # residual flexibility among the wheels on the deck (compact)
-    F0 = np.zeros(nw)
-    Fprev = np.zeros(nw)
-    gen = np.zeros(max(nq, 1))
-    return tw, iw, fw, onl, xdot, phiw, dphiw, road, R, F0, Fprev, gen
+    nv = s_out.shape[0]
+    for l in range(t.shape[0]):
+        b = members[l]
+        for v in range(nv):
+            k = K.n_seg[b, v] - 1
+            while k > 0 and K.seg_t[b, v, k] > t[l]:
+                k -= 1
+            tau = t[l] - K.seg_t[b, v, k]
+            g = K.seg_g[b, v, k]
+            v0 = K.seg_v[b, v, k]
+            if g != 0.0:
+                e = math.exp(g * tau)
+                s_out[v, l] = K.seg_s[b, v, k] + v0 * (e - 1.0) / g
+                v_out[v, l] = v0 * e
+                a_out[v, l] = g * v0 * e
+            else:
+                a = K.seg_a[b, v, k]
+                s_out[v, l] = K.seg_s[b, v, k] + v0 * tau + 0.5 * a * tau * tau
+                v_out[v, l] = v0 + a * tau
+                a_out[v, l] = a
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
-def reset_work(work):
-    work[0][0] = np.nan
-
-
-@nb.njit(cache=True, fastmath=FASTMATH)
-def _time_part(t, b, S, K, xw, J, work):
-    """Everything that depends on the time only (the travel is prescribed)."""
-    tw, iw, fw, onl, xdot, phiw, dphiw, road, R, F0, Fprev, gen = work
-    nm = S.omega.shape[0]
-    nw = S.wheel_xi.shape[0]
-    L = S.length
-    tau = t - K.t_ref[b]
-    n_on = 0
-    nx = S.phi.shape[1]
-    nr = S.res.shape[2]
+@nb.njit(cache=True, error_model="numpy", fastmath=FAST)
+def time_part(t, members, S, K, tp, s_v, v_v, lanes):
+    """Fill ``tp`` (:class:`TimePart`) for the block's members at times ``t``."""
+    V, Bt, O = S.vehicle, S.bridge, S.options
+    nw = V.wheel_xi.shape[0]
+    nm = Bt.omega.shape[0]
+    nr = Bt.psi.shape[2]
+    nx = Bt.phi.shape[1]
+    npsi = Bt.psi.shape[1]
+    W = lane_count(lanes, t.shape[0])
+    L = Bt.length
+    phi_t, dphi_t, psi_t = Bt.phi, Bt.dphi, Bt.psi
+    x_m, xdot, on_, cell, frac = tp.x_m, tp.xdot_mps, tp.on, tp.cell, tp.frac
+    phi, dphi, psi = tp.phi, tp.dphi, tp.psi
+    road_r, road_rp, road_x0 = K.road_r, K.road_rp, K.road_x0
+    n_road = road_r.shape[2]
+    inv_dx, inv_dr, inv_road = 1.0 / Bt.dx_tab, 1.0 / Bt.dx_res, 1.0 / O.road_dx
+    vehicle_travel(t, members, K, s_v, v_v, tp.accel_mps2)
+    line = np.empty(W, dtype=np.int64)
     for w in range(nw):
-        v = S.wheel_vehicle[w]
-        a = K.acc[b, v]
-        s = K.s0[b, v] + K.v0[b, v] * tau + 0.5 * a * tau * tau
-        sp = K.v0[b, v] + a * tau
-        d = K.direction[b, v]
-        x = K.x_entry[b, v] + d * (s + S.wheel_xi[w])
-        xw[w] = x
-        xdot[w] = d * sp
-        if x >= 0.0 and x <= L:
-            J[w] = 1.0
-            onl[n_on] = w
-            n_on += 1
-            line = K.wheel_line[b, w]
-            i, f = _interp_index(x, S.dx_tab, nx)
-            iw[w, 0] = i
-            fw[w, 0] = f
-            for j in range(nm):
-                phiw[w, j] = (1.0 - f) * S.phi[line, i, j] + f * S.phi[line, i + 1, j]
-                dphiw[w, j] = (1.0 - f) * S.dphi[line, i, j] + f * S.dphi[line, i + 1, j]
-            i2, f2 = _interp_index(x, S.dx_res, nr)
-            iw[w, 1] = i2
-            fw[w, 1] = f2
-        else:
-            J[w] = 0.0
-        tr = K.wheel_track[b, w]
-        ir, fr = _interp_index(x - K.road_x0[b], S.road_dx, K.road_r.shape[2])
-        road[w, 0] = (1.0 - fr) * K.road_r[b, tr, ir] + fr * K.road_r[b, tr, ir + 1]
-        road[w, 1] = (1.0 - fr) * K.road_rp[b, tr, ir] + fr * K.road_rp[b, tr, ir + 1]
-    if S.use_residual:
-        for m in range(n_on):
-            w = onl[m]
-            i_w = iw[w, 1]
-            f_w = fw[w, 1]
-            for n in range(n_on):
-                k = onl[n]
-                ik = iw[k, 1]
-                fk = fw[k, 1]
-                p = K.wheel_pair[b, w, k]
-                R[m, n] = ((1.0 - f_w) * ((1.0 - fk) * S.res[p, i_w, ik] + fk * S.res[p, i_w, ik + 1])
-                           + f_w * ((1.0 - fk) * S.res[p, i_w + 1, ik] + fk * S.res[p, i_w + 1, ik + 1]))
-    tw[0] = t
-    tw[1] = n_on
-    return n_on
-
-
-@nb.njit(cache=True, fastmath=FASTMATH)
-def _row_dot(idx, val, r, a, b):
-    """``(B[r] @ a, B[r] @ b)`` for a matrix B in padded sparse rows (idx, val)."""
-    x = 0.0
-    y = 0.0
-    for c in range(idx.shape[1]):
-        k = idx[r, c]
-        x += val[r, c] * a[k]
-        y += val[r, c] * b[k]
-    return x, y
-
-
-@nb.njit(cache=True, fastmath=FASTMATH)
-def _clip_tension(F):
-    """Unilateral contact: a tyre cannot pull (``F = max(F, 0)``)."""
-    for w in range(F.shape[0]):
-        if F[w] < 0.0:
-            F[w] = 0.0
-
-
-@nb.njit(cache=True, fastmath=FASTMATH)
-def evaluate_ws(t, y, dy, b, S, K, F, xw, J, want_dy, work):
-    """:func:`evaluate` with preallocated scratch ``work`` (see :func:`make_work`)."""
-    tw, iw, fw, onl, xdot, phiw, dphiw, road, R, F0, Fprev, gen = work
-    nq = S.minv.shape[0]
-    nm = S.omega.shape[0]
-    nw = S.wheel_xi.shape[0]
-    qv = y[:nq]
-    qb = y[nq:nq + nm]
-    vv = y[nq + nm:2 * nq + nm]
-    vb = y[2 * nq + nm:]
-    if tw[0] == t:
-        n_on = int(tw[1])
-    else:
-        n_on = _time_part(t, b, S, K, xw, J, work)
-    # ---- wheels: deck deflection, tyre force without residual
-    for w in range(nw):
-        u = 0.0
-        udot = 0.0
-        if J[w] == 1.0:
-            xd = xdot[w]
-            for j in range(nm):
-                phi = phiw[w, j]
-                u += phi * qb[j]
-                udot += phi * vb[j] + dphiw[w, j] * xd * qb[j]
-        z, zdot = _row_dot(S.bw_idx, S.bw_val, w, qv, vv)
-        comp = road[w, 0] - u - z
-        comp_rate = road[w, 1] * xdot[w] - udot - zdot
-        F[w] = S.static_load[w] + S.tyre_k[w] * comp + S.tyre_c[w] * comp_rate
-    # ---- algebraic loop through the residual flexibility (fixed point)
-    if S.use_residual and n_on > 0:
-        for w in range(nw):
-            F0[w] = F[w]
-        for it in range(S.n_iter):
-            if S.unilateral:
-                _clip_tension(F)
-            for n in range(n_on):
-                Fprev[n] = F[onl[n]]
-            for m in range(n_on):
-                w = onl[m]
-                ures = 0.0
-                for n in range(n_on):
-                    ures += R[m, n] * Fprev[n]
-                F[w] = F0[w] - S.tyre_k[w] * ures
-    if S.unilateral:
-        _clip_tension(F)
-    if not want_dy:
-        return n_on
-    # ---- vehicle: generalised forces and accelerations
-    for i in range(nq):
-        gen[i] = 0.0
-    for e in range(S.bs_idx.shape[0]):
-        ext, rate = _row_dot(S.bs_idx, S.bs_val, e, qv, vv)
-        fs = S.spring_k[e] * ext + S.spring_c[e] * rate + friction_force(
-            rate, S.spring_fpull[e], S.spring_fcomp[e], S.v_reg)
-        for c in range(S.bs_idx.shape[1]):
-            gen[S.bs_idx[e, c]] -= S.bs_val[e, c] * fs
-    for w in range(nw):
-        fd = F[w] - S.static_load[w]
-        for c in range(S.bw_idx.shape[1]):
-            gen[S.bw_idx[w, c]] += S.bw_val[w, c] * fd
-    # block-diagonal inverse mass matrix: its non-zeros per row, in column order
-    for i in range(nq):
-        dy[i] = vv[i]
-        acc = 0.0
-        for c in range(S.minv_lo[i], S.minv_hi[i]):
-            acc += S.minv[i, c] * gen[c]
-        dy[nq + nm + i] = acc
-    # ---- bridge modal equations
-    for j in range(nm):
-        load = 0.0
-        for n in range(n_on):
-            w = onl[n]
-            load += F[w] * phiw[w, j]
-        dy[nq + j] = vb[j]
-        dy[2 * nq + nm + j] = (-2.0 * S.zeta[j] * S.omega[j] * vb[j] - S.omega[j] ** 2 * qb[j]
-                               + load / S.modal_mass[j])
-    return n_on
-
-
-@nb.njit(cache=True, fastmath=FASTMATH)
-def evaluate(t, y, dy, b, S, K, F, xw, J, want_dy):
-    """Evaluate wheel forces (into ``F``), positions ``xw``, deck flags ``J``
-    and, if ``want_dy``, the state derivative ``dy`` for batch member ``b``.
-
-    ``S`` is the static :class:`~vbi_env.coupling.system.Tables` tuple, ``K``
-    the per-member kinematics tuple (see system.py).  Returns the number of
-    wheels on the deck.  Allocates its scratch on every call; hot loops use
-    :func:`evaluate_ws` with a :func:`make_work` set instead.
-    """
-    return evaluate_ws(t, y, dy, b, S, K, F, xw, J, want_dy, make_work(S))
-
-
-@nb.njit(cache=True, fastmath=FASTMATH)
-def _effects_at_cells(y, b, S, K, F, J, cell, frac, dyn, stat):
-    """``E = sum_j q_j E_j + sum_w J_w F_w R_E(x_w)`` and
-    ``E_st = sum_w J_w P_w I_E(x_w)`` (model-spec sections 4 and 6), with each
-    wheel's deck-table cell ``cell[w]`` and fraction ``frac[w]`` given."""
-    nq = S.minv.shape[0]
-    nm = S.omega.shape[0]
-    ne = S.modal_effect.shape[0]
-    for e in range(ne):
-        val = 0.0
+        veh = V.wheel_vehicle[w]
+        xi = V.wheel_xi[w]
+        for l in range(W):
+            b = members[l]
+            d = K.direction[b, veh]
+            x = K.x_entry[b, veh] + d * (s_v[veh, l] + xi)
+            x_m[w, l] = x
+            xdot[w, l] = d * v_v[veh, l]
+            on_[w, l] = 1.0 if (x >= 0.0 and x <= L) else 0.0
+            line[l] = K.wheel_line[b, w]
+            g = min(max(x * inv_dx, 0.0), nx - 1.0)
+            i = min(int(g), nx - 2)
+            cell[w, l] = i
+            frac[w, l] = g - i
         for j in range(nm):
-            val += y[nq + j] * S.modal_effect[e, j]
-        st = 0.0
-        for w in range(F.shape[0]):
-            if J[w] == 0.0:
-                continue
-            line = K.wheel_line[b, w]
-            i = cell[w]
-            f = frac[w]
-            val += F[w] * ((1.0 - f) * S.res_effect[e, line, i] + f * S.res_effect[e, line, i + 1])
-            st += S.static_load[w] * ((1.0 - f) * S.inf_effect[e, line, i] + f * S.inf_effect[e, line, i + 1])
-        dyn[e] = val
-        stat[e] = st
+            for l in range(W):
+                i = cell[w, l]
+                f = frac[w, l]
+                on = on_[w, l]
+                ln = line[l]
+                phi[w, j, l] = on * ((1.0 - f) * phi_t[ln, i, j] + f * phi_t[ln, i + 1, j])
+                dphi[w, j, l] = on * ((1.0 - f) * dphi_t[ln, i, j] + f * dphi_t[ln, i + 1, j])
+        if nr > 0:
+            for l in range(W):
+                g = min(max(x_m[w, l] * inv_dr, 0.0), npsi - 1.0)
+                i = min(int(g), npsi - 2)
+                f = g - i
+                on = on_[w, l]
+                ln = line[l]
+                for m in range(nr):
+                    psi[w, m, l] = on * ((1.0 - f) * psi_t[ln, i, m] + f * psi_t[ln, i + 1, m])
+        for l in range(W):
+            b = members[l]
+            tr = K.wheel_track[b, w]
+            g = min(max((x_m[w, l] - road_x0[b]) * inv_road, 0.0), n_road - 1.0)
+            i = min(int(g), n_road - 2)
+            f = g - i
+            tp.road_m[w, l] = (1.0 - f) * road_r[b, tr, i] + f * road_r[b, tr, i + 1]
+            tp.road_rate_mps[w, l] = xdot[w, l] * ((1.0 - f) * road_rp[b, tr, i] + f * road_rp[b, tr, i + 1])
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
-def effect_values_ws(y, b, S, K, F, J, dyn, stat, work):
-    """:func:`effect_values` using the cached deck-table cells of ``work``
-    (valid for the time of the last :func:`evaluate_ws` call)."""
-    _effects_at_cells(y, b, S, K, F, J, work[1][:, 0], work[2][:, 0], dyn, stat)
-
-
-@nb.njit(cache=True, fastmath=FASTMATH)
-def effect_values(y, b, S, K, F, xw, J, dyn, stat):
-    """Dynamic and static (crawl) effect values at the current state, wheels
-    at ``xw`` (see :func:`_effects_at_cells`)."""
-    nw = F.shape[0]
-    cell = np.zeros(nw, dtype=np.int64)
-    frac = np.zeros(nw)
+# ------------------------------------------------------------ wheel forces
+@nb.njit(cache=True, error_model="numpy", fastmath=FAST)
+def wheel_forces(y, S, tp, sw, lanes):
+    """Wheel forces of the block (into ``sw.force_N``) at states ``y`` (n, W)."""
+    V, Bt, O = S.vehicle, S.bridge, S.options
+    nq = V.minv.shape[0]
+    nm = Bt.omega.shape[0]
+    nw = V.wheel_xi.shape[0]
+    nr = Bt.psi.shape[2]
+    F0, F, g = sw.force0_N, sw.force_N, sw.g
+    phi, dphi, psi, xdot = tp.phi, tp.dphi, tp.psi, tp.xdot_mps
+    road, road_rate = tp.road_m, tp.road_rate_mps
+    bw_idx, bw_val, P, kt, ct = V.bw_idx, V.bw_val, V.static_load, V.tyre_k, V.tyre_c
+    psi_sign = Bt.psi_sign
+    unilateral = O.unilateral
+    W = lane_count(lanes, y.shape[1])
+    u = np.empty(W)
+    ud = np.empty(W)
     for w in range(nw):
-        if J[w] != 0.0:
-            cell[w], frac[w] = _interp_index(xw[w], S.dx_tab, S.phi.shape[1])
-    _effects_at_cells(y, b, S, K, F, J, cell, frac, dyn, stat)
+        for l in range(W):
+            u[l] = road[w, l]
+            ud[l] = road_rate[w, l]
+        for j in range(nm):
+            qj = y[nq + j]
+            vj = y[2 * nq + nm + j]
+            for l in range(W):
+                u[l] -= phi[w, j, l] * qj[l]
+                ud[l] -= phi[w, j, l] * vj[l] + dphi[w, j, l] * xdot[w, l] * qj[l]
+        for c in range(bw_idx.shape[1]):
+            k = bw_idx[w, c]
+            val = bw_val[w, c]
+            zk = y[k]
+            vk = y[nq + nm + k]
+            for l in range(W):
+                u[l] -= val * zk[l]
+                ud[l] -= val * vk[l]
+        for l in range(W):
+            f0 = P[w] + kt[w] * u[l] + ct[w] * ud[l]
+            F0[w, l] = f0
+            F[w, l] = max(f0, 0.0) if unilateral else f0
+    if nr == 0:
+        return
+    # wheels off the deck in every lane carry no residual (psi = 0): skip them
+    n_act = 0
+    act = np.empty(nw, dtype=np.int64)
+    for w in range(nw):
+        any_on = False
+        for l in range(W):
+            if tp.on[w, l] != 0.0:
+                any_on = True
+        if any_on:
+            act[n_act] = w
+            n_act += 1
+    if n_act == 0:
+        return
+    for it in range(O.n_iter):
+        for m in range(nr):
+            for l in range(W):
+                g[m, l] = 0.0
+        for a in range(n_act):
+            w = act[a]
+            for m in range(nr):
+                for l in range(W):
+                    g[m, l] += psi[w, m, l] * F[w, l]
+        for m in range(nr):
+            for l in range(W):
+                g[m, l] *= psi_sign[m]
+        for a in range(n_act):
+            w = act[a]
+            for l in range(W):
+                u[l] = 0.0
+            for m in range(nr):
+                for l in range(W):
+                    u[l] += psi[w, m, l] * g[m, l]
+            for l in range(W):
+                f = F0[w, l] - kt[w] * u[l]
+                F[w, l] = max(f, 0.0) if unilateral else f
+
+
+# ----------------------------------------------------------- right-hand side
+@nb.njit(cache=True, error_model="numpy", fastmath=FAST)
+def rhs(y, dy, S, tp, sw, lanes):
+    """State derivative ``dy`` (n, W) of the block at states ``y`` (n, W) and
+    the time part ``tp``; leaves the wheel forces in ``sw.force_N``."""
+    V, Bt, O = S.vehicle, S.bridge, S.options
+    nq = V.minv.shape[0]
+    nm = Bt.omega.shape[0]
+    nw = V.wheel_xi.shape[0]
+    W = lane_count(lanes, y.shape[1])
+    wheel_forces(y, S, tp, sw, lanes)
+    F = sw.force_N
+    gen = sw.gen
+    phi = tp.phi
+    accel = tp.accel_mps2
+    bs_idx, bs_val, bw_idx, bw_val = V.bs_idx, V.bs_val, V.bw_idx, V.bw_val
+    minv, minv_lo, minv_hi = V.minv, V.minv_lo, V.minv_hi
+    v_reg = O.v_reg
+    off_v = nq + nm
+    for i in range(nq):
+        lg = V.long_gen[i]
+        av = accel[V.dof_vehicle[i]]
+        gi = gen[i]
+        for l in range(W):
+            gi[l] = lg * av[l]
+    ext = np.empty(W)
+    rate = np.empty(W)
+    for e in range(bs_idx.shape[0]):
+        for l in range(W):
+            ext[l] = 0.0
+            rate[l] = 0.0
+        for c in range(bs_idx.shape[1]):
+            k = bs_idx[e, c]
+            val = bs_val[e, c]
+            yk = y[k]
+            vk = y[off_v + k]
+            for l in range(W):
+                ext[l] += val * yk[l]
+                rate[l] += val * vk[l]
+        ks, cs, fp, fc = V.spring_k[e], V.spring_c[e], V.spring_fpull[e], V.spring_fcomp[e]
+        for l in range(W):
+            ext[l] = ks * ext[l] + cs * rate[l] + friction_force(rate[l], fp, fc, v_reg)
+        for c in range(bs_idx.shape[1]):
+            k = bs_idx[e, c]
+            val = bs_val[e, c]
+            gk = gen[k]
+            for l in range(W):
+                gk[l] -= val * ext[l]
+    for w in range(nw):
+        P = V.static_load[w]
+        Fw = F[w]
+        for c in range(bw_idx.shape[1]):
+            val = bw_val[w, c]
+            gk = gen[bw_idx[w, c]]
+            for l in range(W):
+                gk[l] += val * (Fw[l] - P)
+    for i in range(nq):
+        dq = dy[i]
+        dv = dy[off_v + i]
+        vi = y[off_v + i]
+        for l in range(W):
+            dq[l] = vi[l]
+            dv[l] = 0.0
+        for c in range(minv_lo[i], minv_hi[i]):
+            mic = minv[i, c]
+            gc = gen[c]
+            for l in range(W):
+                dv[l] += mic * gc[l]
+    load = np.empty(W)
+    for j in range(nm):
+        w2 = Bt.omega[j] ** 2
+        c2 = 2.0 * Bt.zeta[j] * Bt.omega[j]
+        inv_m = 1.0 / Bt.modal_mass[j]
+        for l in range(W):
+            load[l] = 0.0
+        for w in range(nw):
+            for l in range(W):
+                load[l] += F[w, l] * phi[w, j, l]
+        qj = y[nq + j]
+        vj = y[2 * nq + nm + j]
+        for l in range(W):
+            dy[nq + j, l] = vj[l]
+            dy[2 * nq + nm + j, l] = -c2 * vj[l] - w2 * qj[l] + load[l] * inv_m
+
+
+# ----------------------------------------------------------------- effects
+@nb.njit(cache=True, error_model="numpy", fastmath=FAST)
+def effect_values(y, members, S, K, tp, F, dyn, stat, lanes):
+    """Dynamic and static (crawl) values (E, W) of every effect at states ``y``
+    with wheel forces ``F`` (nw, W) and the time part ``tp`` of that time."""
+    V, Bt, Ef = S.vehicle, S.bridge, S.effect
+    nq = V.minv.shape[0]
+    nm = Bt.omega.shape[0]
+    nw = V.wheel_xi.shape[0]
+    W = lane_count(lanes, y.shape[1])
+    for e in range(Ef.modal.shape[0]):
+        for l in range(W):
+            val = 0.0
+            for j in range(nm):
+                val += y[nq + j, l] * Ef.modal[e, j]
+            dyn[e, l] = val
+            stat[e, l] = 0.0
+        for w in range(nw):
+            P = V.static_load[w]
+            for l in range(W):
+                line = K.wheel_line[members[l], w]
+                i = tp.cell[w, l]
+                f = tp.frac[w, l]
+                on = tp.on[w, l]
+                dyn[e, l] += on * F[w, l] * ((1.0 - f) * Ef.residual[e, line, i] + f * Ef.residual[e, line, i + 1])
+                stat[e, l] += on * P * ((1.0 - f) * Ef.influence[e, line, i] + f * Ef.influence[e, line, i + 1])

@@ -22,62 +22,123 @@ from ..bridge.base import Effect, ModalBridge
 from ..errors import ScenarioError
 from ..road.base import RoadProfile
 from ..vehicles.model import VehicleModel
+from .kernels import vehicle_travel
+
+
+class VehicleTables(NamedTuple):
+    """Constant arrays of the batch's vehicles (stacked block-diagonally)."""
+
+    minv: np.ndarray            # (nq, nq) inverse vehicle mass matrix (block diagonal)
+    minv_lo: np.ndarray         # (nq,) int: row i of minv is zero outside columns minv_lo[i]:minv_hi[i]
+    minv_hi: np.ndarray         # (nq,)
+    bs_idx: np.ndarray          # (ns, c) sparse rows of B_s (suspension extensions): DOF indices
+    bs_val: np.ndarray          # (ns, c) and values
+    spring_k: np.ndarray        # (ns,) N/m
+    spring_c: np.ndarray        # (ns,) N s/m
+    spring_fpull: np.ndarray    # (ns,) N, friction level in extension
+    spring_fcomp: np.ndarray    # (ns,) N, friction level in compression
+    bw_idx: np.ndarray          # (nw, c) sparse rows of B_w (wheel-centre heave)
+    bw_val: np.ndarray
+    tyre_k: np.ndarray          # (nw,) N/m
+    tyre_c: np.ndarray          # (nw,) N s/m
+    static_load: np.ndarray     # (nw,) N
+    wheel_xi: np.ndarray        # (nw,) m from the vehicle's front axle (<= 0)
+    wheel_vehicle: np.ndarray   # (nw,) int, vehicle index
+    long_gen: np.ndarray        # (nq,) generalised force per unit acceleration of the DOF's vehicle (N / (m/s^2))
+    dof_vehicle: np.ndarray     # (nq,) int, vehicle index of each DOF
+    n_vehicles: int
+
+
+class BridgeTables(NamedTuple):
+    """Modal data and sampled deck tables of the bridge."""
+
+    omega: np.ndarray           # (N,) rad/s
+    zeta: np.ndarray            # (N,)
+    modal_mass: np.ndarray      # (N,)
+    length: float               # m
+    dx_tab: float               # m, grid of phi / dphi / effect tables
+    phi: np.ndarray             # (n_lines, n_x, N) mode shapes along each wheel line
+    dphi: np.ndarray            # (n_lines, n_x, N) their x slopes (1/m)
+    dx_res: float               # m, grid of the residual shapes
+    psi: np.ndarray             # (n_lines, n_r, M) low-rank residual shapes (sqrt(m/N)): R ~ psi S psi^T
+    psi_sign: np.ndarray        # (M,) +-1, S
+
+
+class EffectTables(NamedTuple):
+    """Per effect: modal effects and the exact residual / static influence lines."""
+
+    modal: np.ndarray           # (E, N) E_j
+    residual: np.ndarray        # (E, n_lines, n_x) R_E
+    influence: np.ndarray       # (E, n_lines, n_x) I_E
+
+
+class SolverOptions(NamedTuple):
+    n_iter: int                 # fixed-point sweeps of the residual loop
+    unilateral: bool            # F = max(F, 0)
+    v_reg: float                # friction regularisation velocity (m/s), <= 0: off
+    road_dx: float              # m, grid of the road samples
 
 
 class Tables(NamedTuple):
-    """Constant arrays of a batch (see kernels.evaluate for their use)."""
+    """Constant arrays of a batch, grouped (see kernels.py for their use)."""
 
-    minv: np.ndarray            # (nq, nq) inverse vehicle mass matrix (block diagonal)
-    bs_idx: np.ndarray          # (ns, c) sparse rows of B_s: DOF indices
-    bs_val: np.ndarray          # (ns, c) and values
-    spring_k: np.ndarray
-    spring_c: np.ndarray
-    spring_fpull: np.ndarray
-    spring_fcomp: np.ndarray
-    bw_idx: np.ndarray          # (nw, c) sparse rows of B_w
-    bw_val: np.ndarray
-    tyre_k: np.ndarray
-    tyre_c: np.ndarray
-    static_load: np.ndarray     # (nw,) N
-    wheel_xi: np.ndarray        # (nw,) m from the vehicle's front axle
-    wheel_vehicle: np.ndarray   # (nw,) vehicle index
-    omega: np.ndarray           # (N,)
-    zeta: np.ndarray
-    modal_mass: np.ndarray
-    length: float
-    dx_tab: float               # grid of phi / effect tables
-    phi: np.ndarray             # (n_lines, n_x, N)
-    dphi: np.ndarray
-    dx_res: float               # grid of the residual flexibility tables
-    res: np.ndarray             # (n_pairs, n_r, n_r) m/N
-    use_residual: bool
-    n_iter: int
-    unilateral: bool
-    v_reg: float                # friction regularisation velocity (m/s), <= 0: off
-    road_dx: float
-    modal_effect: np.ndarray    # (n_e, N)
-    res_effect: np.ndarray      # (n_e, n_lines, n_x)
-    inf_effect: np.ndarray      # (n_e, n_lines, n_x)
-    minv_lo: np.ndarray         # (nq,) int: row i of minv is zero outside columns minv_lo[i]:minv_hi[i]
-    minv_hi: np.ndarray         # (nq,) (its vehicle's block: the mass matrix is block diagonal)
+    vehicle: VehicleTables
+    bridge: BridgeTables
+    effect: EffectTables
+    options: SolverOptions
 
 
 class Kinematics(NamedTuple):
-    """Per-member arrays; the travel (s0, v0, acc, t_ref) may be changed between
-    integration calls (closed-loop speed control)."""
+    """Per-member arrays.  The travel of vehicle v of member b is a chain of
+    ``n_seg[b, v]`` segments starting at times ``seg_t`` with travel ``seg_s``
+    (front axle past its entry end, m) and speed ``seg_v`` (m/s), then either
+    constant acceleration ``seg_a`` (m/s^2) or, where ``seg_g != 0``, speed
+    linear in the travel with slope ``seg_g = dv/ds`` (1/s).  Closed-loop
+    control rewrites them between integration calls."""
 
-    t_ref: np.ndarray           # (B,) time at which s0, v0 hold
-    s0: np.ndarray              # (B, nv) front-axle travel past the entry end (m)
-    v0: np.ndarray              # (B, nv) speed (m/s)
-    acc: np.ndarray             # (B, nv) acceleration (m/s^2), constant until changed
+    seg_t: np.ndarray           # (B, nv, S)
+    seg_s: np.ndarray           # (B, nv, S)
+    seg_v: np.ndarray           # (B, nv, S)
+    seg_a: np.ndarray           # (B, nv, S)
+    seg_g: np.ndarray           # (B, nv, S)
+    n_seg: np.ndarray           # (B, nv) int
     direction: np.ndarray       # (B, nv) +1 / -1
     x_entry: np.ndarray         # (B, nv) 0 or L
-    wheel_line: np.ndarray      # (B, nw) index into Tables.phi
+    wheel_line: np.ndarray      # (B, nw) index into BridgeTables.phi / psi
     wheel_track: np.ndarray     # (B, nw) road track 0 / 1
-    wheel_pair: np.ndarray      # (B, nw, nw) index into Tables.res
-    road_x0: np.ndarray         # (B,)
-    road_r: np.ndarray          # (B, 2, n_road)
-    road_rp: np.ndarray
+    road_x0: np.ndarray         # (B,) m, x of the first road sample
+    road_r: np.ndarray          # (B, 2, n_road) m
+    road_rp: np.ndarray         # (B, 2, n_road) slope
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Where each part lives in a state vector ``y = [q_veh, q_bridge, q_veh', q_bridge']``."""
+
+    n_vehicle_dof: int
+    n_modes: int
+
+    @property
+    def n_state(self) -> int:
+        return 2 * (self.n_vehicle_dof + self.n_modes)
+
+    @property
+    def vehicle_q(self) -> slice:
+        return slice(0, self.n_vehicle_dof)
+
+    @property
+    def bridge_q(self) -> slice:
+        return slice(self.n_vehicle_dof, self.n_vehicle_dof + self.n_modes)
+
+    @property
+    def vehicle_v(self) -> slice:
+        n = self.n_vehicle_dof + self.n_modes
+        return slice(n, n + self.n_vehicle_dof)
+
+    @property
+    def bridge_v(self) -> slice:
+        n = 2 * self.n_vehicle_dof + self.n_modes
+        return slice(n, n + self.n_modes)
 
 
 @dataclass(frozen=True)
@@ -107,18 +168,33 @@ class CoupledSystem:
     dof_slices: list            # per vehicle: slice into the vehicle DOFs
     wheel_slices: list          # per vehicle: slice into the wheels
     wheel_names: list
+    residual: "ResidualModes"   # the wheel-wheel residual flexibility, all ranks (psi uses the first M)
 
     @property
     def batch_size(self) -> int:
         return int(self.t0_s.size)
 
     @property
+    def layout(self) -> StateLayout:
+        return StateLayout(int(self.tables.vehicle.minv.shape[0]), int(self.tables.bridge.omega.size))
+
+    @property
     def n_state(self) -> int:
-        return 2 * (self.tables.minv.shape[0] + self.tables.omega.size)
+        return self.layout.n_state
+
+    @property
+    def n_wheels(self) -> int:
+        return int(self.tables.vehicle.wheel_xi.size)
 
     def initial_state(self) -> np.ndarray:
         """Every vehicle in static equilibrium, bridge at rest: zeros (B, n)."""
         return np.zeros((self.batch_size, self.n_state))
+
+    def exact_residual_tables(self) -> Tables:
+        """The tables with the full-rank residual flexibility (the sampled
+        kernel reproduced exactly; for the reference solver)."""
+        br = self.tables.bridge._replace(psi=self.residual.shapes, psi_sign=self.residual.signs)
+        return self.tables._replace(bridge=br)
 
 
 def _sparse_rows(B: np.ndarray):
@@ -261,25 +337,74 @@ def _lines(y_values, lateral: bool):
     return uniq, inv.reshape(keys.shape).astype(np.int64)
 
 
-def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: list[list[Placement]],
-                 roads: list[RoadProfile], effects: list[Effect], *, dt_s: float, approach_length_m: float = 50.0,
-                 free_vibration_s: float = 1.0, contact: str = "unilateral", friction: str = "smooth",
-                 friction_velocity_mps: float = 0.01, n_iter: int = 3, table_dx_m: float | None = None,
-                 residual_points: int = 65, road_dx_m: float = 0.005, travel_margin_m: float = 1.0,
-                 names=None) -> CoupledSystem:
-    """Assemble B crossings (``placements[b][v]`` for vehicle v of member b).
+#: Rank selection of the low-rank wheel-wheel residual flexibility: keep the
+#: fewest modes M such that no wheel force changes by more than this fraction
+#: of a unit force on any other wheel (``max_w k_t,w * max |R - R_M| <= tol``).
+RESIDUAL_FORCE_TOLERANCE = 1e-4
 
-    The road is sampled over every wheel's travel at the nominal speeds plus
-    ``travel_margin_m`` at both ends (closed-loop control that changes the
-    speeds should pass a generous margin).
-    """
-    B = len(placements)
-    nv = len(vehicles)
-    names = names or [f"member {b}" for b in range(B)]
-    if B == 0 or nv == 0:
-        raise ScenarioError("a crossing needs at least one vehicle")
-    if any(len(p) != nv for p in placements) or len(roads) != B:
-        raise ValueError("placements / roads do not match the batch")
+
+@dataclass(frozen=True)
+class ResidualModes:
+    """Eigen-decomposition of the sampled residual flexibility among all wheel
+    lines: ``R(line a, x_i; line b, x_k) = sum_m s_m psi_m(a, i) psi_m(b, k)``,
+    modes ordered by decreasing ``|lambda_m|`` (``psi`` scaled by
+    ``sqrt|lambda_m|``, ``s_m = sign(lambda_m)``); linear interpolation of
+    ``psi`` along x reproduces the bilinear interpolation of R exactly."""
+
+    shapes: np.ndarray          # (n_lines, n_r, n_all)
+    signs: np.ndarray           # (n_all,)
+    eigenvalues: np.ndarray     # (n_all,) m/N
+    max_abs: float              # max |R| (m/N)
+
+    def rank_for(self, tyre_k_max_N_per_m: float, tolerance: float = RESIDUAL_FORCE_TOLERANCE) -> int:
+        """Fewest modes whose truncation meets ``tolerance`` (see
+        :data:`RESIDUAL_FORCE_TOLERANCE`).  The error measure is the largest
+        diagonal entry of the discarded part, which bounds every entry of it
+        (Cauchy-Schwarz: the discarded part is positive semi-definite up to
+        round-off)."""
+        n_lines, n_r, n_all = self.shapes.shape
+        if self.max_abs == 0.0 or n_all == 0:
+            return 0
+        sq = self.shapes.reshape(n_lines * n_r, n_all) ** 2 * self.signs
+        tail = np.cumsum(sq[:, ::-1], axis=1)[:, ::-1]          # tail[:, m] = sum_{k >= m}
+        err = np.abs(np.concatenate([tail, np.zeros((tail.shape[0], 1))], axis=1)).max(axis=0)
+        limit = tolerance / max(tyre_k_max_N_per_m, 1e-300)
+        return int(np.flatnonzero(err <= limit)[0])
+
+
+def residual_modes(bridge: ModalBridge, lines_y: np.ndarray, n_points: int, cache: dict) -> ResidualModes:
+    """:class:`ResidualModes` of ``bridge`` on the wheel lines ``lines_y`` (m),
+    sampled at ``n_points`` along the deck (pairs of lines cached on the bridge)."""
+    xr = np.linspace(0.0, bridge.length_m, n_points)
+    n_lines = len(lines_y)
+    if not bridge.quasi_static_correction:
+        return ResidualModes(np.zeros((n_lines, n_points, 0)), np.zeros(0), np.zeros(0), 0.0)
+
+    def compute():
+        big = np.empty((n_lines * n_points, n_lines * n_points))
+        for a, ya in enumerate(lines_y):
+            for b, yb in enumerate(lines_y):
+                if b < a:
+                    continue
+                blk = cached(cache, ("residual", float(ya), float(yb), n_points), lambda ya=ya, yb=yb: (
+                    bridge.residual_flexibility(xr, np.full_like(xr, ya), xr, np.full_like(xr, yb))))
+                big[a * n_points:(a + 1) * n_points, b * n_points:(b + 1) * n_points] = blk
+                big[b * n_points:(b + 1) * n_points, a * n_points:(a + 1) * n_points] = blk.T
+        big = 0.5 * (big + big.T)
+        lam, vec = scipy.linalg.eigh(big)
+        order = np.argsort(-np.abs(lam))
+        lam, vec = lam[order], vec[:, order]
+        keep = np.abs(lam) > 1e-13 * max(np.abs(lam).max(initial=0.0), 1e-300)
+        lam, vec = lam[keep], vec[:, keep]
+        shapes = (vec * np.sqrt(np.abs(lam))).reshape(n_lines, n_points, lam.size)
+        return ResidualModes(np.ascontiguousarray(shapes), np.sign(lam), lam, float(np.abs(big).max()))
+
+    return cached(cache, ("residual_modes", tuple(float(y) for y in lines_y), n_points), compute)
+
+
+def _check_options(bridge, vehicles, dt_s, contact, friction, friction_velocity_mps) -> float:
+    """Solver options checked against the model; returns the friction
+    regularisation velocity (0 = off)."""
     if dt_s <= 0:
         raise ScenarioError(f"solver.dt = {dt_s} must be positive")
     if contact not in ("unilateral", "bilateral"):
@@ -295,10 +420,31 @@ def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: 
         raise ScenarioError(
             f"solver.dt = {dt_s} s is too large for the stiffest {what} ({rate:.0f} 1/s); "
             f"use dt <= {2.0 / rate:.2g} s")
-    L = bridge.length_m
-    V = combine_vehicles(vehicles)
+    return v_reg
 
-    # ----- kinematics and time windows
+
+@dataclass(frozen=True)
+class Travel:
+    """Every member's vehicle travel: time window and travel segments (see :class:`Kinematics`)."""
+
+    t0_s: np.ndarray            # (B,)
+    t_end_s: np.ndarray         # (B,)
+    seg_t: np.ndarray           # (B, nv, S)
+    seg_s: np.ndarray
+    seg_v: np.ndarray
+    seg_a: np.ndarray
+    seg_g: np.ndarray
+    n_seg: np.ndarray           # (B, nv)
+    direction: np.ndarray       # (B, nv)
+    speed_mps: np.ndarray       # (B, nv) nominal
+    lateral_m: np.ndarray       # (B, nv)
+
+
+def plan_travel(vehicles, placements, length_m: float, approach_m: float, free_vibration_s: float) -> Travel:
+    """Time windows and constant-speed travel of every member's vehicles: each
+    starts ``approach_m`` before its entry end and the run ends
+    ``free_vibration_s`` after the last axle leaves (interface.md, timing)."""
+    B, nv = len(placements), len(vehicles)
     direction = np.array([[p.direction for p in row] for row in placements], dtype=float)
     speed = np.array([[p.speed_mps for p in row] for row in placements], dtype=float)
     entry = np.array([[p.entry_time_s for p in row] for row in placements], dtype=float)
@@ -312,15 +458,29 @@ def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: 
     leaves = np.empty((B, nv))
     for b in range(B):
         for v, veh in enumerate(vehicles):
-            starts[b, v], leaves[b, v] = crossing_window(veh, placements[b][v], L, approach_length_m)
+            starts[b, v], leaves[b, v] = crossing_window(veh, placements[b][v], length_m, approach_m)
     t0 = starts.min(axis=1)
     t_end = leaves.max(axis=1) + free_vibration_s
-    n_steps = np.ceil((t_end - t0) / dt_s - 1e-9).astype(np.int64)
-    s0 = speed * (t0[:, None] - entry)                         # travel at t0 (negative: before the deck)
-    x_entry = np.where(direction > 0, 0.0, L)
+    shape = (B, nv, 1)
+    seg_t = np.broadcast_to(t0[:, None, None], shape).copy()
+    seg_s = (speed * (t0[:, None] - entry))[:, :, None]        # travel at t0 (negative: before the deck)
+    return Travel(t0, t_end, seg_t, seg_s, speed[:, :, None].copy(), np.zeros(shape), np.zeros(shape),
+                  np.ones((B, nv), dtype=np.int64), direction, speed, lateral)
 
-    # ----- wheel lines (lateral positions) and tracks
+
+@dataclass(frozen=True)
+class WheelLines:
+    """Lateral wheel positions grouped into lines (one table set per line)."""
+
+    lines_y: np.ndarray         # (n_lines,) m
+    wheel_line: np.ndarray      # (B, nw) int
+    wheel_track: np.ndarray     # (B, nw) int, road track 0 (smaller y) / 1
+
+
+def wheel_lines(bridge, V: dict, travel: Travel, names) -> WheelLines:
+    """Wheel y positions checked against the deck, their lines and tracks."""
     wv = V["wheel_vehicle"]
+    lateral, direction = travel.lateral_m, travel.direction
     y_w = lateral[:, wv] + direction[:, wv] * V["wheel_eta"][None, :]          # (B, nw)
     off = (y_w < -1e-9) | (y_w > bridge.width_m + 1e-9)
     if np.any(off):
@@ -330,11 +490,17 @@ def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: 
             f"{names[b]}: vehicles.{v}.lateral_position = {lateral[b, v]} m puts a wheel at y = {y_w[b, w]:.2f} m, "
             f"off the deck (width {bridge.width_m} m)")
     track = (y_w > lateral[:, wv] + 1e-9).astype(np.int64)
-    lines_y, wheel_line = _lines(y_w, bridge.lateral)
-    n_lines = lines_y.size
+    lines_y, line = _lines(y_w, bridge.lateral)
+    return WheelLines(lines_y, line, track)
 
-    # ----- bridge tables on the deck grid
+
+def bridge_tables(bridge, lines: WheelLines, effects, tyre_k_max: float, table_dx_m, residual_points: int,
+                  residual_tolerance: float):
+    """(:class:`BridgeTables`, :class:`EffectTables`, :class:`ResidualModes`) on
+    the deck grid of every wheel line (cached on the bridge)."""
+    L = bridge.length_m
     n_modes = bridge.n_modes
+    n_lines = lines.lines_y.size
     n_x = max(257, int(np.ceil(L / (table_dx_m or 0.05))) + 1, 40 * n_modes + 1)
     xg = np.linspace(0.0, L, n_x)
     phi = np.empty((n_lines, n_x, n_modes))
@@ -347,7 +513,7 @@ def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: 
     weight = 1.0 / (bridge.omega**2 * bridge.modal_mass)
     for e, eff in enumerate(effects):
         mod_e[e] = cached(cache, ("modal_effect", eff), lambda eff=eff: bridge.modal_effect(eff))
-    for li, yl in enumerate(lines_y):
+    for li, yl in enumerate(lines.lines_y):
         yy = np.full(n_x, yl)
         phi[li], dphi[li] = cached(cache, ("shapes", float(yl), n_x),
                                    lambda yy=yy: (bridge.mode_shapes(xg, yy), bridge.mode_slopes(xg, yy)))
@@ -355,28 +521,48 @@ def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: 
             inf_e[e, li] = cached(cache, ("influence", eff, float(yl), n_x),
                                   lambda eff=eff, yy=yy: bridge.influence(eff, xg, yy))
             res_e[e, li] = (inf_e[e, li] - phi[li] @ (mod_e[e] * weight) if bridge.quasi_static_correction else 0.0)
+    modes = residual_modes(bridge, lines.lines_y, residual_points, cache)
+    rank = modes.rank_for(tyre_k_max, residual_tolerance)
+    bt = BridgeTables(
+        omega=np.asarray(bridge.omega, float), zeta=np.asarray(bridge.damping_ratio, float),
+        modal_mass=np.asarray(bridge.modal_mass, float), length=float(L), dx_tab=float(xg[1] - xg[0]),
+        phi=phi, dphi=dphi, dx_res=float(L / (residual_points - 1)),
+        psi=np.ascontiguousarray(modes.shapes[:, :, :rank]), psi_sign=modes.signs[:rank].copy())
+    return bt, EffectTables(mod_e, res_e, inf_e), modes
 
-    # ----- residual flexibility between wheel lines
-    use_res = bool(bridge.quasi_static_correction)
-    xr = np.linspace(0.0, L, residual_points)
-    if use_res:
-        pair_code = wheel_line[:, :, None] * n_lines + wheel_line[:, None, :]          # (B, nw, nw)
-        codes, pair_idx = np.unique(pair_code, return_inverse=True)
-        pair_idx = pair_idx.reshape(pair_code.shape).astype(np.int64)
-        res = np.empty((codes.size, residual_points, residual_points))
-        for p, code in enumerate(codes):
-            y1, y2 = float(lines_y[code // n_lines]), float(lines_y[code % n_lines])
-            res[p] = cached(cache, ("residual", y1, y2, residual_points), lambda y1=y1, y2=y2: (
-                bridge.residual_flexibility(xr, np.full_like(xr, y1), xr, np.full_like(xr, y2))))
-    else:
-        pair_idx = np.zeros((B, V["tyre_k"].size, V["tyre_k"].size), dtype=np.int64)
-        res = np.zeros((1, 2, 2))
 
-    # ----- road samples along every member's travel
-    x_lo = np.minimum(x_entry + direction * (s0 + V["wheel_xi"].min()),
-                      x_entry + direction * (s0 + speed * (t_end - t0)[:, None])).min(axis=1) - travel_margin_m
-    x_hi = np.maximum(x_entry + direction * (s0 + V["wheel_xi"].min()),
-                      x_entry + direction * (s0 + speed * (t_end - t0)[:, None])).max(axis=1) + travel_margin_m
+def vehicle_tables(vehicles: list[VehicleModel]) -> tuple[VehicleTables, dict]:
+    """:class:`VehicleTables` of the stacked vehicles (and the stacked dict of
+    :func:`combine_vehicles`)."""
+    V = combine_vehicles(vehicles)
+    minv = np.linalg.inv(V["M"]) if V["M"].size else np.zeros((0, 0))
+    bs_idx, bs_val = _sparse_rows(V["Bs"])
+    bw_idx, bw_val = _sparse_rows(V["Bw"])
+    lo, hi = _nonzero_span(minv)
+    long_gen = np.concatenate([np.asarray(getattr(v, "longitudinal_gen_N_per_mps2", np.zeros(v.n_dof)), float)
+                               for v in vehicles])
+    dof_vehicle = np.repeat(np.arange(len(vehicles)), [v.n_dof for v in vehicles]).astype(np.int64)
+    vt = VehicleTables(
+        minv=minv, minv_lo=lo, minv_hi=hi, bs_idx=bs_idx, bs_val=bs_val,
+        spring_k=V["spring_k"], spring_c=V["spring_c"], spring_fpull=V["spring_fpull"],
+        spring_fcomp=V["spring_fcomp"], bw_idx=bw_idx, bw_val=bw_val,
+        tyre_k=V["tyre_k"], tyre_c=V["tyre_c"], static_load=V["static_load"],
+        wheel_xi=V["wheel_xi"], wheel_vehicle=V["wheel_vehicle"], long_gen=long_gen,
+        dof_vehicle=dof_vehicle, n_vehicles=len(vehicles))
+    return vt, V
+
+
+def road_tables(roads, V: dict, travel: Travel, x_entry: np.ndarray, road_dx_m: float, travel_margin_m: float,
+                names):
+    """Road heights and slopes sampled along every member's wheel travel:
+    ``(road_x0 (B,), road_r (B, 2, n), road_rp (B, 2, n))``."""
+    B = len(roads)
+    s0 = travel.seg_s[:, :, 0]
+    span = travel.speed_mps * (travel.t_end_s - travel.t0_s)[:, None]
+    d = travel.direction
+    ends = np.stack([x_entry + d * (s0 + V["wheel_xi"].min()), x_entry + d * (s0 + span)])
+    x_lo = ends.min(axis=0).min(axis=1) - travel_margin_m
+    x_hi = ends.max(axis=0).max(axis=1) + travel_margin_m
     n_road = int(np.ceil((x_hi - x_lo).max() / road_dx_m)) + 3
     road_blocks: dict = {}
     road_r = np.empty((B, 2, n_road))
@@ -396,46 +582,75 @@ def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: 
         road_rp[b, :, :n_b] = slopes
         road_r[b, :, n_b:] = heights[:, -1:]              # the tail the wheels never reach
         road_rp[b, :, n_b:] = slopes[:, -1:]
+    return x_lo, road_r, road_rp
 
-    minv = np.linalg.inv(V["M"]) if V["M"].size else np.zeros((0, 0))
-    tables = Tables(
-        minv=minv,
-        bs_idx=_sparse_rows(V["Bs"])[0], bs_val=_sparse_rows(V["Bs"])[1],
-        spring_k=V["spring_k"], spring_c=V["spring_c"], spring_fpull=V["spring_fpull"],
-        spring_fcomp=V["spring_fcomp"],
-        bw_idx=_sparse_rows(V["Bw"])[0], bw_val=_sparse_rows(V["Bw"])[1],
-        tyre_k=V["tyre_k"], tyre_c=V["tyre_c"], static_load=V["static_load"],
-        wheel_xi=V["wheel_xi"], wheel_vehicle=V["wheel_vehicle"],
-        omega=np.asarray(bridge.omega, float), zeta=np.asarray(bridge.damping_ratio, float),
-        modal_mass=np.asarray(bridge.modal_mass, float), length=float(L),
-        dx_tab=float(xg[1] - xg[0]), phi=phi, dphi=dphi,
-        dx_res=float(xr[1] - xr[0]), res=res, use_residual=use_res, n_iter=int(n_iter),
-        unilateral=(contact == "unilateral"), v_reg=v_reg, road_dx=float(road_dx_m),
-        modal_effect=mod_e, res_effect=res_e, inf_effect=inf_e,
-        minv_lo=_nonzero_span(minv)[0], minv_hi=_nonzero_span(minv)[1],
-    )
+
+def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: list[list[Placement]],
+                 roads: list[RoadProfile], effects: list[Effect], *, dt_s: float, approach_length_m: float = 50.0,
+                 free_vibration_s: float = 1.0, contact: str = "unilateral", friction: str = "smooth",
+                 friction_velocity_mps: float = 0.01, n_iter: int = 3, table_dx_m: float | None = None,
+                 residual_points: int = 65, road_dx_m: float = 0.005, travel_margin_m: float = 1.0,
+                 residual_tolerance: float = RESIDUAL_FORCE_TOLERANCE, names=None) -> CoupledSystem:
+    """Assemble B crossings (``placements[b][v]`` for vehicle v of member b).
+
+    Phases: options and time step check, travel plan, wheel lines, bridge and
+    effect tables, vehicle tables, road samples.  The road is sampled over
+    every wheel's travel at the nominal speeds plus ``travel_margin_m`` at
+    both ends (closed-loop control that changes the speeds should pass a
+    generous margin).
+    """
+    B = len(placements)
+    nv = len(vehicles)
+    names = names or [f"member {b}" for b in range(B)]
+    if B == 0 or nv == 0:
+        raise ScenarioError("a crossing needs at least one vehicle")
+    if any(len(p) != nv for p in placements) or len(roads) != B:
+        raise ValueError("placements / roads do not match the batch")
+    v_reg = _check_options(bridge, vehicles, dt_s, contact, friction, friction_velocity_mps)
+    L = bridge.length_m
+    travel = plan_travel(vehicles, placements, L, approach_length_m, free_vibration_s)
+    vt, V = vehicle_tables(vehicles)
+    lines = wheel_lines(bridge, V, travel, names)
+    tyre_k_max = float(np.max(V["tyre_k"], initial=0.0))
+    bt, et, modes = bridge_tables(bridge, lines, effects, tyre_k_max, table_dx_m, residual_points, residual_tolerance)
+    x_entry = np.where(travel.direction > 0, 0.0, L)
+    road_x0, road_r, road_rp = road_tables(roads, V, travel, x_entry, road_dx_m, travel_margin_m, names)
+    n_steps = np.ceil((travel.t_end_s - travel.t0_s) / dt_s - 1e-9).astype(np.int64)
+    tables = Tables(vt, bt, et, SolverOptions(int(n_iter), contact == "unilateral", v_reg, float(road_dx_m)))
     kin = Kinematics(
-        t_ref=t0.copy(), s0=s0, v0=speed.copy(), acc=np.zeros_like(speed), direction=direction,
-        x_entry=x_entry, wheel_line=wheel_line, wheel_track=track, wheel_pair=pair_idx,
-        road_x0=x_lo.copy(), road_r=road_r, road_rp=road_rp,
-    )
+        seg_t=travel.seg_t, seg_s=travel.seg_s, seg_v=travel.seg_v, seg_a=travel.seg_a, seg_g=travel.seg_g,
+        n_seg=travel.n_seg, direction=travel.direction, x_entry=x_entry, wheel_line=lines.wheel_line,
+        wheel_track=lines.wheel_track, road_x0=road_x0, road_r=road_r, road_rp=road_rp)
     wheel_names = [f"vehicle{v}/{n}" for v, veh in enumerate(vehicles) for n in veh.wheel_names]
-    return CoupledSystem(tables, kin, t0, n_steps, float(dt_s), bridge, list(vehicles), list(effects),
-                         V["dof_slices"], V["wheel_slices"], wheel_names)
+    return CoupledSystem(tables, kin, travel.t0_s.copy(), n_steps, float(dt_s), bridge, list(vehicles),
+                         list(effects), V["dof_slices"], V["wheel_slices"], wheel_names, modes)
 
 
 def travel_at(kin: Kinematics, t_s: np.ndarray):
     """Front-axle travel (m) and speed (m/s) of every vehicle at times ``t_s`` (B,)."""
-    tau = (np.asarray(t_s, float) - kin.t_ref)[:, None]
-    return kin.s0 + kin.v0 * tau + 0.5 * kin.acc * tau**2, kin.v0 + kin.acc * tau
+    s, v, _ = travel_state(kin, t_s)
+    return s, v
+
+
+def travel_state(kin: Kinematics, t_s: np.ndarray):
+    """Front-axle travel (m), speed (m/s) and acceleration (m/s^2), each (B, nv),
+    of every vehicle at times ``t_s`` (B,)."""
+    B, nv = kin.direction.shape
+    t = np.ascontiguousarray(np.broadcast_to(np.asarray(t_s, float), (B,)))
+    out = np.empty((3, nv, B))
+    vehicle_travel(t, np.arange(B, dtype=np.int64), kin, out[0], out[1], out[2])
+    return out[0].T.copy(), out[1].T.copy(), out[2].T.copy()
 
 
 def set_acceleration(kin: Kinematics, t_s: np.ndarray, acc_mps2: np.ndarray) -> None:
     """Closed-loop control: from time ``t_s`` (B,) on, every vehicle moves with
-    constant acceleration ``acc_mps2`` (B, nv).  Rebases the travel in place;
-    the caller bounds the acceleration so the speed stays in its limits."""
-    s, v = travel_at(kin, t_s)
-    kin.s0[:] = s
-    kin.v0[:] = v
-    kin.t_ref[:] = t_s
-    kin.acc[:] = acc_mps2
+    constant acceleration ``acc_mps2`` (B, nv).  Rebases the travel in place to
+    one constant-acceleration segment; the caller bounds the acceleration so
+    the speed stays in its limits."""
+    s, v, _ = travel_state(kin, t_s)
+    kin.seg_t[:, :, 0] = np.asarray(t_s, float)[:, None]
+    kin.seg_s[:, :, 0] = s
+    kin.seg_v[:, :, 0] = v
+    kin.seg_a[:, :, 0] = acc_mps2
+    kin.seg_g[:, :, 0] = 0.0
+    kin.n_seg[:] = 1

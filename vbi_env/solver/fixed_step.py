@@ -1,21 +1,52 @@
 """Fixed-step classical Runge-Kutta (RK4) integration of a whole batch.
 
-All batch members advance in one compiled call (``numba.prange`` over the
-members, so both cores work); nothing loops over wheels or vehicles in
-Python.  While stepping, the kernel keeps the running extremes of every
-effect (dynamic and static), the extreme wheel forces on the deck, the
-lift-off flag and, optionally, full histories.
+The batch is cut into blocks of :data:`~vbi_env.coupling.kernels.LANES`
+members; ``numba.prange`` spreads the blocks over the cores and, inside a
+block, every loop runs over the members (SIMD).  A block is integrated in
+structure-of-arrays form (state ``(n, LANES)``); members that have finished
+(or diverged, or pad the last block) are frozen by a mask, so a member's
+result never depends on which other members share its batch.
+
+The stepper (:func:`rk4_step`) is separate from the right-hand side
+(:func:`vbi_env.coupling.kernels.rhs`), as in scipy's ``rk_step``.  While
+stepping, :func:`advance` keeps the running extremes of every effect
+(dynamic and static, with their times), the extreme wheel forces on the
+deck, the lift-off flag and, optionally, full histories.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
-from ..coupling.kernels import effect_values_ws, evaluate_ws, make_work
+from ..coupling.system import Tables
+from ..coupling.kernels import (LANES, effect_values, lanes_of, make_stage_work_jit, make_time_part_jit, rhs,
+                                time_part, vehicle_travel)
 
-DIVERGENCE_LIMIT = 1e3   # |state| above this (m, rad, m/s) is a blown-up run
+#: |state| above this (m, rad, m/s, modal units) is a blown-up run.
+DIVERGENCE_LIMIT = 1e3
+
+
+class MonitorArrays(NamedTuple):
+    """The arrays of :class:`Monitor` as the kernel sees them (B members, E effects)."""
+
+    dyn_max: np.ndarray
+    dyn_min: np.ndarray
+    st_max: np.ndarray
+    st_min: np.ndarray
+    dyn_max_t: np.ndarray
+    dyn_min_t: np.ndarray
+    st_max_t: np.ndarray
+    st_min_t: np.ndarray
+    force_max_N: np.ndarray
+    force_min_N: np.ndarray
+    lift_off: np.ndarray
+    diverged_at: np.ndarray
+    last_dyn: np.ndarray
+    last_st: np.ndarray
+    last_force: np.ndarray
 
 
 @dataclass
@@ -25,6 +56,7 @@ class Monitor:
     Attributes (B = batch size, E = effects, W = wheels)
     ------------------------------------------------------
     dyn_max, dyn_min, st_max, st_min : (B, E) running extremes
+    dyn_max_t, dyn_min_t, st_max_t, st_min_t : (B, E) times (s) at which they occurred
     force_max_N, force_min_N : (B,) extreme wheel force over wheels on the deck
     lift_off : (B,) bool, a wheel on the deck lost contact (F = 0)
     diverged_at : (B,) time (s) the state blew up, NaN while healthy
@@ -36,6 +68,10 @@ class Monitor:
     dyn_min: np.ndarray
     st_max: np.ndarray
     st_min: np.ndarray
+    dyn_max_t: np.ndarray
+    dyn_min_t: np.ndarray
+    st_max_t: np.ndarray
+    st_min_t: np.ndarray
     force_max_N: np.ndarray
     force_min_N: np.ndarray
     lift_off: np.ndarray
@@ -47,10 +83,24 @@ class Monitor:
     @classmethod
     def empty(cls, batch: int, n_effects: int, n_wheels: int) -> "Monitor":
         e = max(n_effects, 1)
+        nan = lambda: np.full((batch, e), np.nan)  # noqa: E731
         return cls(np.full((batch, e), -np.inf), np.full((batch, e), np.inf),
-                   np.full((batch, e), -np.inf), np.full((batch, e), np.inf),
+                   np.full((batch, e), -np.inf), np.full((batch, e), np.inf), nan(), nan(), nan(), nan(),
                    np.full(batch, -np.inf), np.full(batch, np.inf), np.zeros(batch, dtype=np.bool_),
                    np.full(batch, np.nan), np.zeros((batch, e)), np.zeros((batch, e)), np.zeros((batch, n_wheels)))
+
+    def arrays(self) -> MonitorArrays:
+        return MonitorArrays(*(getattr(self, f.name) for f in fields(self)))
+
+
+class HistoryArrays(NamedTuple):
+    time_s: np.ndarray
+    state: np.ndarray
+    wheel_force_N: np.ndarray
+    wheel_x_m: np.ndarray
+    effect_dyn: np.ndarray
+    effect_static: np.ndarray
+    count: np.ndarray
 
 
 @dataclass
@@ -72,111 +122,237 @@ class History:
                    np.zeros((batch, capacity, n_wheels)), np.zeros((batch, capacity, n_wheels)),
                    np.zeros((batch, capacity, e)), np.zeros((batch, capacity, e)), np.zeros(batch, dtype=np.int64))
 
-
-@nb.njit(cache=True)
-def _observe(b, t, yb, S, K, F, xw, J, dyn, st, mon_arrays, hist_arrays, record, work):
-    """Evaluate outputs at one state (just evaluated into F, xw, J, work);
-    update extremes and (optionally) history."""
-    dmax, dmin, smax, smin, fmax, fmin, lift, ldyn, lst, lforce = mon_arrays
-    effect_values_ws(yb, b, S, K, F, J, dyn, st, work)
-    for e in range(dyn.shape[0]):
-        if dyn[e] > dmax[b, e]:
-            dmax[b, e] = dyn[e]
-        if dyn[e] < dmin[b, e]:
-            dmin[b, e] = dyn[e]
-        if st[e] > smax[b, e]:
-            smax[b, e] = st[e]
-        if st[e] < smin[b, e]:
-            smin[b, e] = st[e]
-        ldyn[b, e] = dyn[e]
-        lst[b, e] = st[e]
-    for w in range(F.shape[0]):
-        lforce[b, w] = F[w]
-        if J[w] == 1.0:
-            if F[w] > fmax[b]:
-                fmax[b] = F[w]
-            if F[w] < fmin[b]:
-                fmin[b] = F[w]
-            if F[w] <= 0.0:
-                lift[b] = True
-    if record:
-        ht, hy, hf, hx, hd, hs, hc = hist_arrays
-        r = hc[b]
-        if r < ht.shape[1]:
-            ht[b, r] = t
-            hy[b, r, :] = yb
-            hf[b, r, :] = F
-            hx[b, r, :] = xw
-            hd[b, r, :] = dyn
-            hs[b, r, :] = st
-            hc[b] = r + 1
+    def arrays(self) -> HistoryArrays:
+        return HistoryArrays(*(getattr(self, f.name) for f in fields(self)))
 
 
-@nb.njit(parallel=True, cache=True)
-def _advance(y, t, n_steps, steps_left, dt, S, K, mon_arrays, diverged_at, hist_arrays, record, observe_end):
-    B, n = y.shape
-    nw = S.wheel_xi.shape[0]
-    ne = S.modal_effect.shape[0]
-    for b in nb.prange(B):
-        steps = min(n_steps, steps_left[b])
-        if steps <= 0 and not observe_end:
+class BlockWork(NamedTuple):
+    """Scratch of one block: three time parts (t, t + dt/2, t + dt), the
+    stage slopes and the observation buffers."""
+
+    tp0: tuple
+    tph: tuple
+    tp1: tuple
+    sw: tuple
+    k1: np.ndarray
+    k2: np.ndarray
+    k3: np.ndarray
+    k4: np.ndarray
+    ytmp: np.ndarray
+    dyn: np.ndarray
+    st: np.ndarray
+    s_v: np.ndarray
+    v_v: np.ndarray
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _block_work(S, n, n_effects, W):
+    nv = S.vehicle.n_vehicles
+    return BlockWork(make_time_part_jit(S, W), make_time_part_jit(S, W), make_time_part_jit(S, W),
+                     make_stage_work_jit(S, W), np.empty((n, W)), np.empty((n, W)),
+                     np.empty((n, W)), np.empty((n, W)), np.empty((n, W)),
+                     np.empty((n_effects, W)), np.empty((n_effects, W)),
+                     np.empty((nv, W)), np.empty((nv, W)))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def rk4_step(y, dt, S, tp0, tph, tp1, sw, k1, k2, k3, k4, ytmp, active, lanes):
+    """One classical RK4 step of the block in place (lanes with ``active`` False
+    keep their state).  ``k1`` must already hold ``rhs`` at (t, y) with ``tp0``."""
+    n = y.shape[0]
+    W = len(lanes)
+    h2 = 0.5 * dt
+    for i in range(n):
+        for l in range(W):
+            ytmp[i, l] = y[i, l] + h2 * k1[i, l]
+    rhs(ytmp, k2, S, tph, sw, lanes)
+    for i in range(n):
+        for l in range(W):
+            ytmp[i, l] = y[i, l] + h2 * k2[i, l]
+    rhs(ytmp, k3, S, tph, sw, lanes)
+    for i in range(n):
+        for l in range(W):
+            ytmp[i, l] = y[i, l] + dt * k3[i, l]
+    rhs(ytmp, k4, S, tp1, sw, lanes)
+    h6 = dt / 6.0
+    for i in range(n):
+        for l in range(W):
+            if active[l]:
+                y[i, l] = y[i, l] + h6 * (k1[i, l] + 2.0 * k2[i, l] + 2.0 * k3[i, l] + k4[i, l])
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lanes):
+    """Outputs at one state of the block (``F`` evaluated at it): running
+    extremes (and their times) and, if ``record``, a history row."""
+    effect_values(yb, members, S, K, tp, F, dyn, st, lanes)
+    ne = dyn.shape[0]
+    nw = F.shape[0]
+    for l in range(len(lanes)):
+        if not live[l]:
             continue
-        k1 = np.empty(n)
-        k2 = np.empty(n)
-        k3 = np.empty(n)
-        k4 = np.empty(n)
-        tmp = np.empty(n)
-        F = np.empty(nw)
-        xw = np.empty(nw)
-        J = np.empty(nw)
-        dyn = np.empty(ne)
-        st = np.empty(ne)
-        work = make_work(S)
-        yb = y[b]
-        done = 0
-        for step in range(steps):
-            tn = t[b]
-            evaluate_ws(tn, yb, k1, b, S, K, F, xw, J, True, work)
-            _observe(b, tn, yb, S, K, F, xw, J, dyn, st, mon_arrays, hist_arrays, record, work)
+        b = members[l]
+        for e in range(ne):
+            d = dyn[e, l]
+            s = st[e, l]
+            if d > mon.dyn_max[b, e]:
+                mon.dyn_max[b, e] = d
+                mon.dyn_max_t[b, e] = t[l]
+            if d < mon.dyn_min[b, e]:
+                mon.dyn_min[b, e] = d
+                mon.dyn_min_t[b, e] = t[l]
+            if s > mon.st_max[b, e]:
+                mon.st_max[b, e] = s
+                mon.st_max_t[b, e] = t[l]
+            if s < mon.st_min[b, e]:
+                mon.st_min[b, e] = s
+                mon.st_min_t[b, e] = t[l]
+            mon.last_dyn[b, e] = d
+            mon.last_st[b, e] = s
+        for w in range(nw):
+            f = F[w, l]
+            mon.last_force[b, w] = f
+            if tp.on[w, l] == 1.0:
+                if f > mon.force_max_N[b]:
+                    mon.force_max_N[b] = f
+                if f < mon.force_min_N[b]:
+                    mon.force_min_N[b] = f
+                if f <= 0.0:
+                    mon.lift_off[b] = True
+        if record:
+            r = hist.count[b]
+            if r < hist.time_s.shape[1]:
+                hist.time_s[b, r] = t[l]
+                for i in range(yb.shape[0]):
+                    hist.state[b, r, i] = yb[i, l]
+                for w in range(nw):
+                    hist.wheel_force_N[b, r, w] = F[w, l]
+                    hist.wheel_x_m[b, r, w] = tp.x_m[w, l]
+                for e in range(ne):
+                    hist.effect_dyn[b, r, e] = dyn[e, l]
+                    hist.effect_static[b, r, e] = st[e, l]
+                hist.count[b] = r + 1
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, b0, wk, lanes):
+    """Integrate members ``b0 .. b0 + W - 1`` (W = the block width of ``wk``;
+    members past the batch are padding)."""
+    B, n = y.shape
+    W = len(lanes)
+    members = np.empty(W, dtype=np.int64)
+    todo = np.zeros(W, dtype=np.int64)
+    live = np.zeros(W, dtype=np.bool_)
+    tl = np.empty(W)
+    th = np.empty(W)
+    t1 = np.empty(W)
+    yb = np.empty((n, W))
+    for l in range(W):
+        b = min(b0 + l, B - 1)
+        members[l] = b
+        real = b0 + l < B
+        live[l] = real and mon.diverged_at[b] != mon.diverged_at[b]     # NaN: healthy
+        todo[l] = min(n_steps, steps_left[b]) if live[l] else 0
+        tl[l] = t[b]
+        for i in range(n):
+            yb[i, l] = y[b, i]
+    steps = 0
+    for l in range(W):
+        steps = max(steps, todo[l])
+    if steps == 0 and not observe_end:
+        return
+    active = np.zeros(W, dtype=np.bool_)
+    tp0, tph, tp1 = wk.tp0, wk.tph, wk.tp1
+    time_part(tl, members, S, K, tp0, wk.s_v, wk.v_v, lanes)
+    done = np.zeros(W, dtype=np.int64)
+    for step in range(steps):
+        for l in range(W):
+            active[l] = step < todo[l]
+            th[l] = tl[l] + 0.5 * dt
+            t1[l] = tl[l] + dt
+        rhs(yb, wk.k1, S, tp0, wk.sw, lanes)
+        _observe(tl, yb, members, active, S, K, tp0, wk.sw.force_N, wk.dyn, wk.st, mon, hist, record, lanes)
+        time_part(th, members, S, K, tph, wk.s_v, wk.v_v, lanes)
+        time_part(t1, members, S, K, tp1, wk.s_v, wk.v_v, lanes)
+        rk4_step(yb, dt, S, tp0, tph, tp1, wk.sw, wk.k1, wk.k2, wk.k3, wk.k4, wk.ytmp, active, lanes)
+        for l in range(W):
+            if active[l]:
+                tl[l] = t1[l]
+                done[l] += 1
+                bad = False
+                for i in range(n):
+                    if not (abs(yb[i, l]) < DIVERGENCE_LIMIT):
+                        bad = True
+                if bad:
+                    mon.diverged_at[members[l]] = tl[l]
+                    todo[l] = 0
+                    live[l] = False
+        tp0, tp1 = tp1, tp0
+    if observe_end:
+        # lanes that stopped early keep their time: their tp0 is stale
+        time_part(tl, members, S, K, tp0, wk.s_v, wk.v_v, lanes)
+        rhs(yb, wk.k1, S, tp0, wk.sw, lanes)
+        _observe(tl, yb, members, live, S, K, tp0, wk.sw.force_N, wk.dyn, wk.st, mon, hist, record, lanes)
+    for l in range(W):
+        if b0 + l < B:
+            b = members[l]
+            t[b] = tl[l]
+            steps_left[b] -= done[l]
             for i in range(n):
-                tmp[i] = yb[i] + 0.5 * dt * k1[i]
-            evaluate_ws(tn + 0.5 * dt, tmp, k2, b, S, K, F, xw, J, True, work)
-            for i in range(n):
-                tmp[i] = yb[i] + 0.5 * dt * k2[i]
-            evaluate_ws(tn + 0.5 * dt, tmp, k3, b, S, K, F, xw, J, True, work)
-            for i in range(n):
-                tmp[i] = yb[i] + dt * k3[i]
-            evaluate_ws(tn + dt, tmp, k4, b, S, K, F, xw, J, True, work)
-            bad = False
-            for i in range(n):
-                yb[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-                if not (abs(yb[i]) < 1e3):
-                    bad = True
-            t[b] = tn + dt
-            done += 1
-            if bad:
-                diverged_at[b] = t[b]
-                break
-        steps_left[b] -= done
-        if observe_end and diverged_at[b] != diverged_at[b]:   # NaN check: healthy
-            evaluate_ws(t[b], yb, k1, b, S, K, F, xw, J, False, work)
-            _observe(b, t[b], yb, S, K, F, xw, J, dyn, st, mon_arrays, hist_arrays, record, work)
+                y[b, i] = yb[i, l]
+
+
+@nb.njit(parallel=True, cache=True, error_model="numpy")
+def _advance(y, t, n_steps, steps_left, dt, vehicle, bridge, effect, options, K, mon, hist, record, observe_end,
+             lanes):
+    # the table groups come in flat: numba's parallel loop cannot take a
+    # tuple of tuples of arrays as an argument, so the body regroups them
+    B, n = y.shape
+    width = len(lanes)
+    n_blocks = (B + width - 1) // width
+    ne = effect.modal.shape[0]
+    for k in nb.prange(n_blocks):
+        S = Tables(vehicle, bridge, effect, options)
+        wk = _block_work(S, n, ne, width)
+        _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, k * width, wk, lanes)
 
 
 def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.ndarray, monitor: Monitor,
             history: History | None = None, observe_end: bool = False) -> None:
     """Advance every member of ``system`` by up to ``n_steps`` RK4 steps in place.
 
-    Members stop when their own ``steps_left`` reaches 0.  ``observe_end``
-    also evaluates the outputs at the final state (use it on the last call).
+    Parameters
+    ----------
+    y : ndarray, shape (B, n_state)
+        States (:class:`~vbi_env.coupling.system.StateLayout`), updated in place.
+    t : ndarray, shape (B,)
+        Times (s), updated in place.
+    n_steps : int
+        Steps to take at most in this call.
+    steps_left : ndarray of int, shape (B,)
+        Steps each member still has to go; members stop at 0 (decremented in place).
+    monitor, history
+        Running outputs (:class:`Monitor`, optional :class:`History`), updated in place.
+    observe_end : bool
+        Also evaluate the outputs at the final state (use it on the last call).
     """
-    m = monitor
-    mon_arrays = (m.dyn_max, m.dyn_min, m.st_max, m.st_min, m.force_max_N, m.force_min_N, m.lift_off,
-                  m.last_dyn, m.last_st, m.last_force)
     if history is None:
-        h = History.empty(y.shape[0], 0, y.shape[1], system.tables.wheel_xi.size, len(system.effects))
+        history = History.empty(y.shape[0], 0, y.shape[1], system.n_wheels, len(system.effects))
+        record = False
     else:
-        h = history
-    hist_arrays = (h.time_s, h.state, h.wheel_force_N, h.wheel_x_m, h.effect_dyn, h.effect_static, h.count)
-    _advance(y, t, int(n_steps), steps_left, float(system.dt_s), system.tables, system.kin, mon_arrays,
-             m.diverged_at, hist_arrays, history is not None, observe_end)
+        record = True
+    S = system.tables
+    _advance(y, t, int(n_steps), steps_left, float(system.dt_s), S.vehicle, S.bridge, S.effect, S.options,
+             system.kin, monitor.arrays(), history.arrays(), record, observe_end,
+             lanes_of(1 if y.shape[0] == 1 else LANES))
+
+
+def travel(system, t_s: np.ndarray):
+    """Front-axle travel (m), speed (m/s) and acceleration (m/s^2) of every
+    vehicle of every member at times ``t_s`` (B,): three arrays (B, nv)."""
+    B = system.batch_size
+    nv = system.tables.vehicle.n_vehicles
+    t_s = np.broadcast_to(np.asarray(t_s, float), (B,))
+    out = np.empty((3, nv, B))
+    vehicle_travel(np.ascontiguousarray(t_s), np.arange(B, dtype=np.int64), system.kin, out[0], out[1], out[2])
+    return out[0].T.copy(), out[1].T.copy(), out[2].T.copy()
