@@ -3,17 +3,23 @@
 Modes and static influence functions come from one Hermite-cubic finite
 element model of the whole deck with many elements per span:
 
-* Modes: consistent-mass generalised eigenproblem ``K phi = omega^2 M phi``;
-  shapes scaled to a maximum of 1 (so a simply supported span has
-  ``Phi_j = sin(j pi x / L)`` and ``M_j = m L / 2``).  Shapes and slopes at any
-  ``x`` use the element's Hermite interpolation.
+* Modes: consistent-mass generalised eigenproblem ``K phi = omega^2 M phi``,
+  only the ``n_modes`` lowest pairs, by shift-invert Lanczos on the sparse
+  matrices (:func:`vbi_env.bridge.eigen.lowest_modes`); shapes scaled to a
+  maximum of 1 (so a simply supported span has ``Phi_j = sin(j pi x / L)`` and
+  ``M_j = m L / 2``).  Shapes and slopes at any ``x`` use the element's
+  Hermite interpolation.  The eigenpairs are kept in the disk cache
+  ``$VBI_CACHE_DIR/beam/<sha256 of spans, EI, mass, elements_per_span>.npz``
+  (:mod:`vbi_env.cache`); damping, width and the correction flag are not part
+  of the key, and more modes than cached are re-solved.
 * Static influence functions are exact: for Hermite elements and consistent
   nodal loads the nodal displacements and the support reactions of an
   Euler-Bernoulli beam are exact for any load position.  Bending moment and
   shear at a section then follow by statics from the reactions left of the
   section, so ``I_M`` and ``I_V`` are exact too; a deflection between nodes
   uses the Hermite interpolant (exact outside the loaded element, error
-  ~ (h/L)^3 inside it).
+  ~ (h/L)^3 inside it).  Static solves use the banded Cholesky factor of the
+  free-DOF stiffness (half-bandwidth 3).
 * Modal effects ``E_j`` follow model-spec eq. 53 generalised,
   ``omega_j^2 * integral I_E(s) m Phi_j(s) ds``, by Gauss quadrature split at
   the effect point (the kink of the influence line).
@@ -22,13 +28,22 @@ The transverse position ``y`` is ignored (a beam has no width).
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
+from ..cache import cache_file, read_arrays, write_arrays
 from ..errors import ScenarioError
 from .base import Effect, ModalBridge
+from .eigen import lowest_modes, scale_to_unit_peak
+
+#: Bump when the cached content or its meaning changes.
+CACHE_FORMAT = 1
+CACHE_KIND = "beam"
+#: Half-bandwidth of the Hermite beam matrices (an element couples 4 consecutive DOFs).
+BANDWIDTH = 3
 
 BEAM_KEYS = {
     "model", "spans", "EI", "mass_per_length", "width", "damping_ratio", "n_modes",
@@ -37,27 +52,65 @@ BEAM_KEYS = {
 
 
 @dataclass(frozen=True)
-class _Mesh:
-    nodes_m: np.ndarray          # (n_nodes,)
-    support_nodes: np.ndarray    # indices of supported nodes
-    free_dofs: np.ndarray        # indices into the 2*n_nodes DOF vector (w, theta per node)
+class BeamMesh:
+    """Nodes of the beam FE model and its supported DOFs.
+
+    ``nodes_m`` (n_nodes,) positions (m); ``support_nodes`` indices of the
+    supported nodes; ``free_dofs`` indices into the ``2 n_nodes`` DOF vector
+    (``w, theta`` per node) that are not held by a support.
+    """
+
+    nodes_m: np.ndarray
+    support_nodes: np.ndarray
+    free_dofs: np.ndarray
 
 
-def _element_matrices(h_m: float, EI: float, m_per_len: float):
-    """Hermite beam element stiffness and consistent mass (DOFs w1, t1, w2, t2)."""
-    k = EI / h_m**3 * np.array([
-        [12, 6 * h_m, -12, 6 * h_m],
-        [6 * h_m, 4 * h_m**2, -6 * h_m, 2 * h_m**2],
-        [-12, -6 * h_m, 12, -6 * h_m],
-        [6 * h_m, 2 * h_m**2, -6 * h_m, 4 * h_m**2],
-    ])
-    m = m_per_len * h_m / 420.0 * np.array([
-        [156, 22 * h_m, 54, -13 * h_m],
-        [22 * h_m, 4 * h_m**2, 13 * h_m, -3 * h_m**2],
-        [54, 13 * h_m, 156, -22 * h_m],
-        [-13 * h_m, -3 * h_m**2, -22 * h_m, 4 * h_m**2],
-    ])
-    return k, m
+def beam_mesh(supports_x_m, per_span: int) -> BeamMesh:
+    """``per_span`` equal elements in every span between consecutive supports (m)."""
+    xs = np.asarray(supports_x_m, dtype=float)
+    pieces = [np.linspace(a, b, per_span + 1)[:-1] for a, b in zip(xs[:-1], xs[1:])]
+    nodes = np.concatenate(pieces + [xs[-1:]])
+    support_nodes = np.arange(xs.size) * per_span
+    free = np.setdiff1d(np.arange(2 * nodes.size), 2 * support_nodes)
+    return BeamMesh(nodes, support_nodes, free)
+
+
+def element_matrices(h_m, EI_Nm2: float, mass_per_length_kg_per_m: float):
+    """Hermite beam element stiffness and consistent mass (DOFs w1, t1, w2, t2).
+
+    ``h_m`` is a scalar or an array of element lengths (m); returns ``(k, m)``
+    of shape ``h_m.shape + (4, 4)`` in N/m-based units and kg.
+    """
+    h = np.asarray(h_m, dtype=float)[..., None, None]
+    a = np.array([[12, 6, -12, 6], [6, 4, -6, 2], [-12, -6, 12, -6], [6, 2, -6, 4]], float)
+    b = np.array([[156, 22, 54, -13], [22, 4, 13, -3], [54, 13, 156, -22], [-13, -3, -22, 4]], float)
+    powers = np.array([0, 1, 0, 1])                       # h^(p_i + p_j) for rotation DOFs
+    hp = h ** (powers[:, None] + powers[None, :])
+    return EI_Nm2 / h**3 * a * hp, mass_per_length_kg_per_m * h / 420.0 * b * hp
+
+
+def assemble_beam(nodes_m, EI_Nm2: float, mass_per_length_kg_per_m: float):
+    """Global stiffness and consistent mass (dense, ``2 n_nodes`` square: a few
+    hundred DOFs) of Hermite elements between consecutive ``nodes_m``."""
+    nodes = np.asarray(nodes_m, dtype=float)
+    k, m = element_matrices(np.diff(nodes), EI_Nm2, mass_per_length_kg_per_m)   # (E, 4, 4)
+    dofs = 2 * np.arange(nodes.size - 1)[:, None] + np.arange(4)                # (E, 4)
+    rows, cols = dofs[:, :, None], dofs[:, None, :]
+    n = 2 * nodes.size
+    K, M = np.zeros((n, n)), np.zeros((n, n))
+    np.add.at(K, (rows, cols), k)
+    np.add.at(M, (rows, cols), m)
+    return K, M
+
+
+def upper_band(A, bandwidth: int) -> np.ndarray:
+    """Upper banded storage ``ab[bandwidth + i - j, j] = A[i, j]`` (LAPACK, scipy
+    ``cholesky_banded``) of a symmetric matrix with that half-bandwidth."""
+    n = A.shape[0]
+    ab = np.zeros((bandwidth + 1, n))
+    for d in range(bandwidth + 1):
+        ab[bandwidth - d, d:] = np.diagonal(A, d)
+    return ab
 
 
 def hermite_basis(xi, h_m):
@@ -92,18 +145,23 @@ class BeamBridge(ModalBridge):
     EI_Nm2 : float
         Bending stiffness (N m^2).
     mass_per_length_kg_per_m : float
+        Mass per unit length (kg/m).
     n_modes : int
+        Number of modes kept (the lowest).
     damping_ratio : float or sequence
     width_m : float
         Deck width, only for lateral positions of vehicles.
     quasi_static_correction : bool
     elements_per_span : int
+        Hermite elements per span (equal lengths).
+    use_cache : bool
+        Read / write the eigenpairs in the disk cache (module docstring).
     """
 
     lateral = False
 
     def __init__(self, spans_m, EI_Nm2, mass_per_length_kg_per_m, n_modes=3, damping_ratio=0.02,
-                 width_m=10.0, quasi_static_correction=True, elements_per_span=60):
+                 width_m=10.0, quasi_static_correction=True, elements_per_span=60, use_cache=True):
         spans = np.atleast_1d(np.asarray(spans_m, dtype=float))
         if spans.size == 0 or np.any(spans <= 0):
             raise ScenarioError(f"bridge.spans must be positive lengths, got {list(spans)}")
@@ -116,54 +174,47 @@ class BeamBridge(ModalBridge):
         self.width_m = float(width_m)
         self.quasi_static_correction = bool(quasi_static_correction)
         self.supports_x_m = tuple(float(v) for v in np.concatenate([[0.0], np.cumsum(spans)]))
-        self._mesh = self._build_mesh(int(elements_per_span))
-        self._K, self._M = self._assemble()
-        n_free = self._mesh.free_dofs.size
-        if not 1 <= int(n_modes) <= min(n_free, 200):
-            raise ScenarioError(f"bridge.n_modes = {n_modes} must be between 1 and {min(n_free, 200)}")
-        self._solve_modes(int(n_modes))
+        self.elements_per_span = int(elements_per_span)
+        self._mesh = beam_mesh(self.supports_x_m, self.elements_per_span)
+        self._K, self._M = assemble_beam(self._mesh.nodes_m, self.EI, self.mass_per_length)
+        f = self._mesh.free_dofs
+        if not 1 <= int(n_modes) <= min(f.size, 200):
+            raise ScenarioError(f"bridge.n_modes = {n_modes} must be between 1 and {min(f.size, 200)}")
+        self._Kff = self._K[np.ix_(f, f)]
+        self._Kff_cholesky = scipy.linalg.cholesky_banded(upper_band(self._Kff, BANDWIDTH))
+        self.omega, self._modes_full = self._modes(int(n_modes), use_cache)      # (N,), (2 n_nodes, N)
+        self.modal_mass = np.einsum("in,in->n", self._modes_full, self._M @ self._modes_full)
         zeta = np.broadcast_to(np.asarray(damping_ratio, dtype=float), (self.n_modes,)).copy()
         if np.any(zeta < 0) or np.any(zeta >= 1):
             raise ScenarioError(f"bridge.damping_ratio must be in [0, 1), got {damping_ratio}")
         self.damping_ratio = zeta
-        Kff = self._K[np.ix_(self._mesh.free_dofs, self._mesh.free_dofs)]
-        self._compliance = scipy.linalg.inv(Kff)
-        self._compliance = 0.5 * (self._compliance + self._compliance.T)
 
-    # ----------------------------------------------------------------- build
-    def _build_mesh(self, per_span: int) -> _Mesh:
-        pieces = [np.linspace(a, b, per_span + 1)[:-1] for a, b in
-                  zip(self.supports_x_m[:-1], self.supports_x_m[1:])]
-        nodes = np.concatenate(pieces + [[self.length_m]])
-        support_nodes = np.arange(len(self.spans_m) + 1) * per_span
-        fixed = 2 * support_nodes
-        free = np.setdiff1d(np.arange(2 * nodes.size), fixed)
-        return _Mesh(nodes, support_nodes, free)
+    # ----------------------------------------------------------------- modes
+    def cache_payload(self) -> dict:
+        """Everything that determines the modes (the disk cache key, :mod:`vbi_env.cache`)."""
+        return {"format": CACHE_FORMAT, "spans_m": [float(v) for v in self.spans_m], "EI_Nm2": self.EI,
+                "mass_per_length_kg_per_m": self.mass_per_length, "elements_per_span": self.elements_per_span}
 
-    def _assemble(self):
-        nodes = self._mesh.nodes_m
-        n = 2 * nodes.size
-        K = np.zeros((n, n))
-        M = np.zeros((n, n))
-        for e, h in enumerate(np.diff(nodes)):
-            k, m = _element_matrices(h, self.EI, self.mass_per_length)
-            idx = slice(2 * e, 2 * e + 4)
-            K[idx, idx] += k
-            M[idx, idx] += m
-        return K, M
+    def _modes(self, n_modes: int, use_cache: bool):
+        """``(omega, full-DOF shapes)`` of the lowest ``n_modes``, from the disk
+        cache when it holds at least that many for this geometry."""
+        path = cache_file(CACHE_KIND, self.cache_payload())
+        cached = read_arrays(path) if use_cache else None
+        if cached is not None and {"omega", "modes"} <= set(cached) and cached["omega"].size >= n_modes:
+            return cached["omega"][:n_modes], cached["modes"][:, :n_modes]
+        omega, modes = self.solve_modes(n_modes)
+        if use_cache:
+            write_arrays(path, {"omega": omega, "modes": modes})
+        return omega, modes
 
-    def _solve_modes(self, n_modes: int):
+    def solve_modes(self, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest ``n_modes`` eigenpairs of the FE model (no cache): ``omega``
+        (rad/s) and full-DOF shapes (2 n_nodes, N) scaled to ``max |w| = 1``."""
         f = self._mesh.free_dofs
-        w2, vec = scipy.linalg.eigh(self._K[np.ix_(f, f)], self._M[np.ix_(f, f)],
-                                    subset_by_index=[0, n_modes - 1])
+        omega, vecs = lowest_modes(self._Kff, self._M[np.ix_(f, f)], n_modes)
         full = np.zeros((2 * self._mesh.nodes_m.size, n_modes))
-        full[f] = vec
-        w = full[0::2]
-        scale = w[np.argmax(np.abs(w), axis=0), np.arange(n_modes)]
-        full /= scale
-        self._modes_full = full                                  # (2 n_nodes, N)
-        self.omega = np.sqrt(w2)
-        self.modal_mass = np.einsum("in,ij,jn->n", full, self._M, full)
+        full[f] = vecs
+        return omega, scale_to_unit_peak(full, slice(0, None, 2))
 
     # --------------------------------------------------------- interpolation
     def _locate(self, x_m):
@@ -174,44 +225,68 @@ class BeamBridge(ModalBridge):
         h = nodes[e + 1] - nodes[e]
         return e, (x - nodes[e]) / h, h
 
-    def _interp_rows(self, x_m, derivative=False):
-        """Sparse-as-dense interpolation rows: (S, 2 n_nodes) mapping DOFs to w(x)."""
+    def _interp_weights(self, x_m, derivative: bool = False):
+        """The four Hermite DOFs of each point's element and their weights.
+
+        Returns ``(dofs, weights)``, each (S, 4): ``w(x_s) = sum_k weights[s, k]
+        u[dofs[s, k]]`` (or ``w'(x_s)``); points off the deck get weight 0.
+        """
         x = np.atleast_1d(np.asarray(x_m, dtype=float)).ravel()
         e, xi, h = self._locate(x)
         N, dN = hermite_basis(xi, h)
-        rows = np.zeros((x.size, 2 * self._mesh.nodes_m.size))
-        cols = 2 * e[:, None] + np.arange(4)
-        np.put_along_axis(rows, cols, dN if derivative else N, axis=1)
         inside = (x >= 0.0) & (x <= self.length_m)
-        rows[~inside] = 0.0
+        return 2 * e[:, None] + np.arange(4), (dN if derivative else N) * inside[:, None]
+
+    def _interpolate(self, x_m, dof_values: np.ndarray, derivative: bool = False) -> np.ndarray:
+        """``w(x)`` (S, k) of full-DOF fields ``dof_values`` (2 n_nodes, k)."""
+        dofs, weights = self._interp_weights(x_m, derivative)
+        return np.einsum("sd,sdk->sk", weights, dof_values[dofs])
+
+    def _interp_rows(self, x_m) -> np.ndarray:
+        """Dense interpolation rows (S, 2 n_nodes) mapping DOFs to ``w(x)``:
+        the consistent nodal loads of unit forces at ``x``."""
+        dofs, weights = self._interp_weights(x_m)
+        rows = np.zeros((dofs.shape[0], 2 * self._mesh.nodes_m.size))
+        np.put_along_axis(rows, dofs, weights, axis=1)
         return rows
 
     def mode_shapes(self, x_m, y_m=None) -> np.ndarray:
         x = np.asarray(x_m, dtype=float)
-        return (self._interp_rows(x) @ self._modes_full).reshape(x.shape + (self.n_modes,))
+        return self._interpolate(x, self._modes_full).reshape(x.shape + (self.n_modes,))
 
     def mode_slopes(self, x_m, y_m=None) -> np.ndarray:
         x = np.asarray(x_m, dtype=float)
-        return (self._interp_rows(x, derivative=True) @ self._modes_full).reshape(x.shape + (self.n_modes,))
+        return self._interpolate(x, self._modes_full, derivative=True).reshape(x.shape + (self.n_modes,))
 
     # ----------------------------------------------------------------- statics
-    def _static_dofs(self, x_load_m):
-        """Nodal displacements (2 n_nodes, S) for unit downward loads at x_load."""
-        H = self._interp_rows(x_load_m)                      # consistent nodal loads
-        f = self._mesh.free_dofs
-        u = np.zeros((H.shape[1], H.shape[0]))
-        u[f] = self._compliance @ H[:, f].T
-        return u, H
+    def _solve_free(self, loads_free: np.ndarray) -> np.ndarray:
+        """Free-DOF displacements ``K_ff^-1 f`` (banded Cholesky) of loads (n_free, S)."""
+        return scipy.linalg.cho_solve_banded((self._Kff_cholesky, False), loads_free)
 
     def flexibility(self, xp_m, yp_m, x_m, y_m) -> np.ndarray:
-        u, _ = self._static_dofs(x_m)
-        return self._interp_rows(xp_m) @ u
+        f = self._mesh.free_dofs
+        u = np.zeros((2 * self._mesh.nodes_m.size, np.size(x_m)))
+        u[f] = self._solve_free(self._interp_rows(x_m)[:, f].T)      # displacements per unit load
+        return self._interpolate(xp_m, u)
+
+    @functools.cached_property
+    def _reaction_fields(self) -> np.ndarray:
+        """DOF fields ``z`` (2 n_nodes, n_supports) with reaction ``r_k = z_k . h``
+        (up positive) for any consistent load vector ``h``.
+
+        ``K u = h + r`` with ``u_s = 0`` gives ``r = K_sf K_ff^-1 h_f - h_s``
+        as the force the supports exert downward, so up-positive reactions are
+        ``h_s - G^T h_f`` with ``G = K_ff^-1 K_fs``: ``z = e_s - G`` on the free DOFs.
+        """
+        f, sup = self._mesh.free_dofs, 2 * self._mesh.support_nodes
+        z = np.zeros((2 * self._mesh.nodes_m.size, sup.size))
+        z[f] = -self._solve_free(self._K[np.ix_(f, sup)])
+        z[sup, np.arange(sup.size)] = 1.0
+        return z
 
     def reactions(self, x_load_m) -> np.ndarray:
         """Support reactions (N, up positive), shape (n_supports, S), per unit load."""
-        u, H = self._static_dofs(x_load_m)
-        sup = 2 * self._mesh.support_nodes
-        return H[:, sup].T - self._K[sup] @ u      # K u = f + r, r up = -r
+        return self._interpolate(x_load_m, self._reaction_fields).T
 
     def influence(self, effect: Effect, x_m, y_m=None) -> np.ndarray:
         x = np.atleast_1d(np.asarray(x_m, dtype=float)).ravel()

@@ -1,0 +1,57 @@
+"""The one home of vbi_env's disk caches (``$VBI_CACHE_DIR``, default ``~/.cache/vbi_env``).
+
+Each bridge source that solves an eigenproblem keeps its results in a
+sub-folder (``plate/``, ``beam/``) as one ``.npz`` file per geometry, named by
+the sha256 of a JSON description of everything that determines the content
+(:func:`content_key`).  Files are written atomically (:mod:`vbi_env.io`);
+a missing, corrupt or unreadable file reads as a miss, and a failed write
+only warns: the cache can always be deleted.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import pathlib
+import warnings
+import zipfile
+
+import numpy as np
+
+from .io import atomic_open
+
+__all__ = ["cache_root", "cache_file", "content_key", "read_arrays", "write_arrays"]
+
+
+def cache_root() -> pathlib.Path:
+    """``$VBI_CACHE_DIR`` or ``~/.cache/vbi_env``."""
+    return pathlib.Path(os.environ.get("VBI_CACHE_DIR") or "~/.cache/vbi_env").expanduser()
+
+
+def content_key(payload: dict) -> str:
+    """sha256 (hex) of ``payload`` as canonical JSON (sorted keys, floats as JSON numbers)."""
+    text = json.dumps(payload, sort_keys=True, default=float)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def cache_file(kind: str, payload: dict) -> pathlib.Path:
+    """``cache_root() / kind / <content_key(payload)>.npz``."""
+    return cache_root() / kind / f"{content_key(payload)}.npz"
+
+
+def read_arrays(path: pathlib.Path) -> dict | None:
+    """All arrays of the ``.npz`` file ``path``, or None when it is missing or unreadable."""
+    try:
+        with np.load(path) as z:
+            return {name: z[name] for name in z.files}
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):
+        return None
+
+
+def write_arrays(path: pathlib.Path, arrays: dict) -> None:
+    """Write ``arrays`` to ``path`` (``.npz``) atomically; a failure only warns."""
+    try:
+        with atomic_open(path, "wb") as f:
+            np.savez(f, **arrays)
+    except OSError as exc:
+        warnings.warn(f"cache not written to {path}: {exc}")
