@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vbi_env.bridge import plate
+from vbi_env.bridge import plate, plate_fe
 from vbi_env.bridge.base import Effect
 from vbi_env.bridge.plate import Column, PlateBridge, PlateGeometry, build_plate_bridge
 from vbi_env.errors import ScenarioError
@@ -158,7 +158,7 @@ def test_modal_moment_is_the_mode_shapes_own_moment(asvej_coarse):
     b = asvej_coarse
     D, nu = b.geometry.flexural_rigidity, b.geometry.nu
     for x, y in ((10.0, 3.0), (20.336, 6.15), (26.0, 11.0)):
-        own = plate.point_functional(b.fe, x, y, [(-D, 2, 0), (-D * nu, 0, 2)]) @ b._vecs
+        own = plate_fe.point_functional(b.fe, x, y, [(-D, 2, 0), (-D * nu, 0, 2)]) @ b._vecs
         np.testing.assert_allclose(b.modal_effect(Effect("m", "moment", x, y)), own,
                                    rtol=1e-6, atol=1e-6 * np.abs(own).max())
 
@@ -180,7 +180,7 @@ def test_hermite_evaluation_matches_skfem_probes(asvej_coarse):
     basis = Basis(MeshQuad.init_tensor(fe.xs, fe.ys), ElementQuadBFS(), intorder=6)
     rng = np.random.default_rng(0)
     pts = rng.uniform([0, 0], [31.28, 12.3], (40, 2)).T
-    ours = plate.evaluation_matrix(fe, pts[0], pts[1]) @ asvej_coarse._vecs
+    ours = plate_fe.evaluation_matrix(fe, pts[0], pts[1]) @ asvej_coarse._vecs
     np.testing.assert_allclose(ours, basis.probes(pts) @ asvej_coarse._vecs, atol=1e-6)
 
 
@@ -212,7 +212,7 @@ def test_second_construction_hits_the_disk_cache(cache_dir, monkeypatch):
 
     def no_assembly(*_):
         raise AssertionError("re-assembled although cached")
-    monkeypatch.setattr(plate, "_assemble_plate", no_assembly)
+    monkeypatch.setattr(plate_fe, "assemble_plate", no_assembly)
     second = build_plate_bridge(cfg, base_dir=".")
     np.testing.assert_array_equal(first.omega, second.omega)
     more = build_plate_bridge({**cfg, "n_modes": 6}, base_dir=".")   # re-solve, no assembly
@@ -256,7 +256,7 @@ def test_unknown_key_in_bridge_file_names_file_and_line(tmp_path):
 
 
 def test_grid_lines_pass_through_supports():
-    xs = plate.grid_lines(31.28, 45, [20.336])
+    xs = plate_fe.grid_lines(31.28, 45, [20.336])
     assert xs.size == 46 and np.isclose(xs, 20.336).any()
     assert np.all(np.diff(xs) > 0)
 

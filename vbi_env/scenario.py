@@ -17,6 +17,7 @@ import warnings
 from dataclasses import dataclass, field
 
 from .bridge.base import EFFECT_KINDS
+from .bridge.files import merge_bridge_file
 from .errors import ScenarioError
 from .tomlio import read_toml
 
@@ -216,18 +217,6 @@ def load_scenario(path, overrides: dict | None = None) -> Scenario:
     return scenario_from_dict(raw, base_dir=path.parent, source=path, text=text)
 
 
-def _resolve_bridge(raw_bridge: dict, base_dir: pathlib.Path) -> dict:
-    """Inline bridge keys merged over a bridge file (``file = ...``) for
-    beam/plate bridges; ``modal`` keeps ``file`` (its data file)."""
-    cfg = dict(raw_bridge)
-    if cfg.get("model") == "modal" or "file" not in cfg:
-        return cfg
-    data, _ = read_toml(base_dir / cfg.pop("file"), "bridge.file")
-    data = data.get("bridge", data)
-    data.update(cfg)
-    return data
-
-
 def scenario_from_dict(raw: dict, base_dir=".", source=None, text: str | None = None) -> Scenario:
     """Validate a scenario mapping (as read from TOML)."""
     raw = copy.deepcopy(raw)
@@ -239,7 +228,7 @@ def scenario_from_dict(raw: dict, base_dir=".", source=None, text: str | None = 
     bridge = _table(raw.get("bridge"), "bridge") if "bridge" in raw else None
     if bridge is None:
         raise ScenarioError("the scenario has no [bridge] table")
-    bridge = _resolve_bridge(bridge, base_dir)
+    bridge = merge_bridge_file(bridge, base_dir)
     model = bridge.get("model", "beam")
     if model not in ("beam", "plate", "modal"):
         raise ScenarioError(f"bridge.model = {model!r} must be 'beam', 'plate' or 'modal'")

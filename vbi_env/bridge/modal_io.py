@@ -76,7 +76,8 @@ from scipy.spatial import Delaunay
 
 from ..errors import ScenarioError
 from .base import Effect, EFFECT_KINDS, modal_options, ModalBridge
-from .plate import DEFAULT_DAMPING_RATIO, DEFAULT_N_MODES, damping_array, resolve_data_file
+from .files import resolve_data_file
+from .plate import DEFAULT_DAMPING_RATIO, DEFAULT_N_MODES, damping_array
 
 MODAL_KEYS = {"model", "file", "damping_ratio", "n_modes", "quasi_static_correction",
               "interpolation"}

@@ -11,52 +11,6 @@ The deck is a rectangular Kirchhoff (thin) plate ``0 <= x <= length``,
 * elastic columns, fixed at the base and monolithic with the deck
   (``columns``), see :class:`Column`.
 
-Element choice
---------------
-Bogner-Fox-Schmit (``skfem.ElementQuadBFS``): the conforming C1 bicubic
-Hermite rectangle with nodal DOFs ``u, u_x, u_y, u_xy``.  The deck is a
-rectangle and every support is a grid line or a grid node, so a tensor
-product mesh of rectangles fits the geometry exactly, and on rectangles BFS is
-
-* conforming (C1): deflection *and* slope are continuous, so ``mode_slopes``
-  (used by the solver for the tyre dashpot ``v du/dx``) has no jumps, unlike
-  the non-conforming Morley element;
-* very accurate per DOF: frequencies converge as ``h^4`` (a 20 x 10 mesh of a
-  simply supported plate is within 1e-4 of the analytic values);
-* natural for the supports: a column's deck node carries exactly the DOFs
-  its springs act on (``u`` for the axial spring, ``u_x`` / ``u_y`` for the
-  rotational springs), and a simply supported line ``x = const`` is
-  ``u = u_y = 0`` at its nodes.
-
-Argyris triangles would work as well but need 3x the DOFs for the same
-accuracy and do not put nodes on arbitrary column positions.  Kirchhoff rather
-than Mindlin: ``t / span`` is about 1/20 to 1/40 for Asvej; shear deformation
-lowers the first modes by well under 1 % (about ``(k t)^2 / 2`` with ``k`` the
-wavenumber, < 2 % at the 10th mode), less than the uncertainty of the
-calibrated geometry, and Kirchhoff plates have no shear locking to manage.
-
-The mesh ``[nx, ny]`` counts elements along x and y.  Grid lines are placed
-through every column and point support (``x`` and ``y`` of each), and the
-elements are spread over the segments between those lines in proportion to
-their lengths (at least one each), uniformly within a segment.
-
-Columns
--------
-A column of height ``h``, section ``bx x by`` (side along x, side along y)
-and modulus ``Ec`` adds at its deck node
-
-* an axial spring ``k_a = Ec bx by / h`` on ``w`` (fixed base);
-* rotational springs ``4 Ec I / h`` on the slopes: ``k_rx = 4 Ec (by bx^3/12) / h``
-  on ``w_x`` (column bending in the x-z plane) and
-  ``k_ry = 4 Ec (bx by^3/12) / h`` on ``w_y``.  ``4EI/h`` is the stiffness of a
-  fixed-base column whose top rotates without translating: the deck is stiff
-  in its plane and the end bearings plus the other columns hold it
-  horizontally.  (A free-swaying top would give ``EI/h``; the difference moves
-  the Asvej frequencies by < 1 %, inside the calibration.)
-* one third of the column mass on ``w``: the generalised mass of a fixed-free
-  bar in its static (linear) axial shape.  The column's density is the deck's
-  unless a column gives ``density``.
-
 Sign conventions (base.py): ``w`` and loads down positive; plate moment
 ``m_x = -D (w_xx + nu w_yy)`` (N m/m, sagging positive); plate shear
 ``q_x = dm_x/dx + dm_xy/dy = -D (w_xxx + w_xyy)`` (N/m, positive when the part
@@ -73,49 +27,27 @@ force), distance measured in the deck plane; on a tie the first listed wins
 moments are log-singular at point supports and under point loads: an effect
 placed on a column or on a wheel path is mesh dependent.
 
-Mode shapes are normalised to ``max |Phi_j| = 1`` over the nodes (largest
-value positive) and ``modal_mass = Phi_j^T M Phi_j`` (kg) with the consistent
-mass matrix.  Points outside the deck give zero shapes, slopes and influence
-values (a load there is not on the bridge).
-
-Disk cache
-----------
-Assembled matrices and eigenpairs are stored in
-``$VBI_CACHE_DIR/plate/<sha256 of geometry, material and mesh>.npz``
-(default ``~/.cache/vbi_env``); a second construction of the same deck loads
-them instead of re-assembling.  Damping, ``n_modes`` and the correction flag
-are not part of the key (more modes than cached are re-solved from the cached
-matrices).
+The FE model (element choice, columns, mode scaling, disk cache) is in
+:mod:`vbi_env.bridge.plate_fe`.
 """
 from __future__ import annotations
 
-import hashlib
-import json
 import math
-import os
 import pathlib
-import tempfile
-import tomllib
-import warnings
-import zipfile
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 from ..errors import ScenarioError
 from .base import Effect, modal_options, ModalBridge
+from .files import DATA_DIR, merge_bridge_file  # noqa: F401  (DATA_DIR: calibration)
+from .plate_fe import Column, PlateGeometry, evaluation_matrix, node_index, plate_model, point_functional
 
-#: Bump when the cached content or its meaning changes.
-CACHE_FORMAT = 1
 DEFAULT_DAMPING_RATIO = 0.02
 DEFAULT_N_MODES = 3
 SOLVE_BLOCK = 16
 EDGE_KINDS = ("ends", "all")
-#: skfem ElementQuadBFS nodal DOF order: (d/dx order, d/dy order) per DOF.
-BFS_DOF_ORDERS = ((0, 0), (1, 0), (0, 1), (1, 1))
-DATA_DIR = pathlib.Path(__file__).resolve().parent.parent / "data"
 
 PLATE_KEYS = {
     "model", "file", "length", "width", "thickness", "E", "nu", "density",
@@ -124,367 +56,6 @@ PLATE_KEYS = {
 }
 COLUMN_KEYS = {"x", "y", "height", "section", "E", "density"}
 POINT_SUPPORT_KEYS = {"x", "y"}
-
-
-# ===================================================================== data
-@dataclass(frozen=True)
-class Column:
-    """Elastic column under the deck at ``(x, y)`` (m), fixed base.
-
-    ``height`` (m), ``bx``, ``by`` (m, section sides along x and y), ``E`` (Pa),
-    ``density`` (kg/m^3).
-    """
-
-    x: float
-    y: float
-    height: float
-    bx: float
-    by: float
-    E: float
-    density: float
-
-    @property
-    def axial_stiffness(self) -> float:
-        """``E A / h`` (N/m)."""
-        return self.E * self.bx * self.by / self.height
-
-    @property
-    def rotational_stiffness(self) -> tuple[float, float]:
-        """``(4 E I_y / h, 4 E I_x / h)`` (N m/rad) on the deck slopes
-        ``(w_x, w_y)``."""
-        i_bend_x = self.by * self.bx**3 / 12.0   # bending in the x-z plane
-        i_bend_y = self.bx * self.by**3 / 12.0   # bending in the y-z plane
-        return (4.0 * self.E * i_bend_x / self.height,
-                4.0 * self.E * i_bend_y / self.height)
-
-    @property
-    def top_mass(self) -> float:
-        """One third of the column mass (kg), lumped on the deck node."""
-        return self.density * self.bx * self.by * self.height / 3.0
-
-
-@dataclass(frozen=True)
-class PlateGeometry:
-    """Everything that determines the FE matrices (the cache key).
-
-    Lengths in m, ``E`` in Pa, ``density`` in kg/m^3; ``mesh = (nx, ny)``
-    elements; ``point_supports`` a tuple of ``(x, y)``.
-    """
-
-    length: float
-    width: float
-    thickness: float
-    E: float
-    nu: float
-    density: float
-    mesh: tuple[int, int]
-    edges: str = "ends"
-    columns: tuple[Column, ...] = ()
-    point_supports: tuple[tuple[float, float], ...] = ()
-
-    @property
-    def flexural_rigidity(self) -> float:
-        """``D = E t^3 / (12 (1 - nu^2))`` (N m)."""
-        return self.E * self.thickness**3 / (12.0 * (1.0 - self.nu**2))
-
-    @property
-    def mass_per_area(self) -> float:
-        """``rho t`` (kg/m^2)."""
-        return self.density * self.thickness
-
-    def cache_key(self) -> str:
-        """sha256 of the geometry, material, mesh and cache format."""
-        payload = json.dumps({"format": CACHE_FORMAT, **asdict(self)},
-                             sort_keys=True, default=float)
-        return hashlib.sha256(payload.encode()).hexdigest()
-
-    def grid_lines(self) -> tuple[np.ndarray, np.ndarray]:
-        """Grid line coordinates ``(xs, ys)`` (m) through every support point."""
-        points = [(c.x, c.y) for c in self.columns] + list(self.point_supports)
-        xs = grid_lines(self.length, self.mesh[0], [p[0] for p in points])
-        ys = grid_lines(self.width, self.mesh[1], [p[1] for p in points])
-        return xs, ys
-
-    def support_rows_x(self) -> tuple[float, ...]:
-        """x (m) of the end lines and of each interior support row, sorted."""
-        xs = {0.0, float(self.length)}
-        xs.update(round(float(c.x), 9) for c in self.columns)
-        xs.update(round(float(p[0]), 9) for p in self.point_supports)
-        return tuple(sorted(xs))
-
-
-def grid_lines(extent: float, n_elements: int, through) -> np.ndarray:
-    """Coordinates of ``n_elements + 1`` grid lines on ``[0, extent]`` (m).
-
-    Lines pass through every coordinate in ``through``; the elements are shared
-    among the segments between these break points in proportion to their
-    lengths (largest remainder, at least one per segment).
-    """
-    breaks = np.unique(np.concatenate([[0.0, extent],
-                                       np.clip(np.asarray(through, float), 0.0, extent)]))
-    breaks = breaks[np.concatenate([[True], np.diff(breaks) > 1e-9 * extent])]
-    breaks[-1] = extent
-    seg = np.diff(breaks)
-    if n_elements < seg.size:
-        raise ScenarioError(f"bridge.mesh: {n_elements} elements cannot resolve "
-                            f"{seg.size} segments between supports")
-    share = seg / extent * n_elements
-    counts = np.maximum(np.floor(share).astype(int), 1)
-    while counts.sum() > n_elements:            # too many after the minimum of 1
-        counts[np.argmax(np.where(counts > 1, counts - share, -np.inf))] -= 1
-    while counts.sum() < n_elements:
-        counts[np.argmax(share - counts)] += 1
-    parts = [np.linspace(a, b, n + 1)[:-1] for a, b, n in zip(breaks[:-1], breaks[1:], counts)]
-    return np.concatenate(parts + [[extent]])
-
-
-# ================================================================ assembly
-@dataclass
-class PlateFE:
-    """Assembled plate model.
-
-    ``K``, ``M``: full stiffness (N/m etc.) and consistent mass (kg) matrices
-    including column springs and masses, CSR; ``xs``, ``ys``: grid lines (m);
-    ``node_dofs[i, j, k]``: global DOF of type ``k`` (u, u_x, u_y, u_xy) at node
-    ``(xs[i], ys[j])``; ``constrained``: DOFs held at zero (sorted).
-    """
-
-    K: sp.csr_matrix
-    M: sp.csr_matrix
-    xs: np.ndarray
-    ys: np.ndarray
-    node_dofs: np.ndarray
-    constrained: np.ndarray
-
-    @property
-    def n_dofs(self) -> int:
-        return self.K.shape[0]
-
-    @property
-    def free(self) -> np.ndarray:
-        mask = np.ones(self.n_dofs, bool)
-        mask[self.constrained] = False
-        return np.flatnonzero(mask)
-
-
-def node_index(lines: np.ndarray, value: float) -> int:
-    """Index of the grid line at ``value`` (m); it must be one."""
-    i = int(np.argmin(np.abs(lines - value)))
-    if abs(lines[i] - value) > 1e-9 * max(lines[-1], 1.0):
-        raise AssertionError(f"no grid line at {value}")
-    return i
-
-
-def _boundary_dofs(geom: PlateGeometry, node_dofs: np.ndarray) -> np.ndarray:
-    """Simply supported edges: ``u = u_y = 0`` on x-lines, ``u = u_x = 0`` on y-lines."""
-    dofs = [node_dofs[[0, -1], :, 0], node_dofs[[0, -1], :, 2]]
-    if geom.edges == "all":
-        dofs += [node_dofs[:, [0, -1], 0], node_dofs[:, [0, -1], 1]]
-    return np.concatenate([d.ravel() for d in dofs])
-
-
-def _support_springs(geom: PlateGeometry, xs, ys, node_dofs):
-    """Diagonal stiffness (N/m, N m/rad) and mass (kg) of the columns, per DOF."""
-    n = node_dofs.size
-    k_diag, m_diag = np.zeros(n), np.zeros(n)
-    for c in geom.columns:
-        d = node_dofs[node_index(xs, c.x), node_index(ys, c.y)]
-        k_rx, k_ry = c.rotational_stiffness
-        k_diag[d[0]] += c.axial_stiffness
-        k_diag[d[1]] += k_rx
-        k_diag[d[2]] += k_ry
-        m_diag[d[0]] += c.top_mass
-    return k_diag, m_diag
-
-
-def _assemble_plate(geom: PlateGeometry) -> PlateFE:
-    """Assemble the BFS plate stiffness and consistent mass with scikit-fem."""
-    from skfem import Basis, BilinearForm, ElementQuadBFS, MeshQuad
-    from skfem.helpers import dd, ddot, eye, trace
-
-    xs, ys = geom.grid_lines()
-    mesh = MeshQuad.init_tensor(xs, ys)
-    basis = Basis(mesh, ElementQuadBFS(), intorder=6)   # new element: V cache is per mesh
-    D, nu, mu = geom.flexural_rigidity, geom.nu, geom.mass_per_area
-
-    @BilinearForm
-    def stiffness(u, v, _):
-        def moments(curv):
-            return (1.0 - nu) * curv + nu * eye(trace(curv), 2)
-        return D * ddot(moments(dd(u)), dd(v))
-
-    @BilinearForm
-    def mass(u, v, _):
-        return mu * u * v
-
-    K = stiffness.assemble(basis).tocsr()
-    M = mass.assemble(basis).tocsr()
-    ix = np.rint(np.interp(mesh.p[0], xs, np.arange(xs.size))).astype(int)
-    iy = np.rint(np.interp(mesh.p[1], ys, np.arange(ys.size))).astype(int)
-    node_dofs = np.empty((xs.size, ys.size, 4), dtype=np.int64)
-    node_dofs[ix, iy, :] = basis.nodal_dofs.T
-    k_diag, m_diag = _support_springs(geom, xs, ys, node_dofs)
-    K = (K + sp.diags(k_diag)).tocsr()
-    M = (M + sp.diags(m_diag)).tocsr()
-    points = [node_dofs[node_index(xs, x), node_index(ys, y), 0] for x, y in geom.point_supports]
-    constrained = np.unique(np.concatenate([_boundary_dofs(geom, node_dofs),
-                                            np.asarray(points, dtype=np.int64)]))
-    return PlateFE(K, M, xs, ys, node_dofs, constrained)
-
-
-def _solve_modes(fe: PlateFE, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
-    """Lowest ``n_modes`` eigenpairs ``(omega (rad/s), full DOF vectors)``.
-
-    Shift-invert Lanczos about zero; shapes scaled to ``max |w| = 1`` at the
-    nodes with the largest value positive.
-    """
-    free = fe.free
-    if n_modes >= free.size:
-        raise ScenarioError(f"bridge.n_modes = {n_modes} exceeds the mesh's "
-                            f"{free.size - 1} usable modes; refine bridge.mesh")
-    Kf = fe.K[free][:, free].tocsc()
-    Mf = fe.M[free][:, free].tocsc()
-    lam, vec = sla.eigsh(Kf, k=n_modes, M=Mf, sigma=0.0, which="LM",
-                         v0=np.ones(free.size))          # deterministic start
-    order = np.argsort(lam)
-    lam, vec = lam[order], vec[:, order]
-    full = np.zeros((fe.n_dofs, n_modes))
-    full[free] = vec
-    w_nodes = full[fe.node_dofs[..., 0].ravel()]
-    peak = w_nodes[np.argmax(np.abs(w_nodes), axis=0), np.arange(n_modes)]
-    return np.sqrt(np.maximum(lam, 0.0)), full / peak
-
-
-# =================================================================== cache
-def cache_root() -> pathlib.Path:
-    """``$VBI_CACHE_DIR`` or ``~/.cache/vbi_env``."""
-    return pathlib.Path(os.environ.get("VBI_CACHE_DIR") or "~/.cache/vbi_env").expanduser()
-
-
-def _cache_file(geom: PlateGeometry) -> pathlib.Path:
-    return cache_root() / "plate" / f"{geom.cache_key()}.npz"
-
-
-def _pack_csr(prefix: str, A: sp.csr_matrix) -> dict:
-    return {f"{prefix}_data": A.data, f"{prefix}_indices": A.indices,
-            f"{prefix}_indptr": A.indptr, f"{prefix}_shape": np.array(A.shape)}
-
-
-def _unpack_csr(prefix: str, z) -> sp.csr_matrix:
-    return sp.csr_matrix((z[f"{prefix}_data"], z[f"{prefix}_indices"], z[f"{prefix}_indptr"]),
-                         shape=tuple(z[f"{prefix}_shape"]))
-
-
-def _write_cache(path: pathlib.Path, fe: PlateFE, omega, vecs) -> None:
-    """Atomically write the cache file; a failure only warns."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".tmp", delete=False) as f:
-            np.savez(f, **_pack_csr("K", fe.K), **_pack_csr("M", fe.M), xs=fe.xs, ys=fe.ys,
-                     node_dofs=fe.node_dofs, constrained=fe.constrained,
-                     omega=omega, vecs=vecs)
-        os.replace(f.name, path)
-    except OSError as exc:
-        warnings.warn(f"plate bridge cache not written to {path}: {exc}")
-
-
-def _read_cache(path: pathlib.Path):
-    """``(PlateFE, omega, vecs)`` from a cache file, or None."""
-    try:
-        with np.load(path) as z:
-            fe = PlateFE(_unpack_csr("K", z), _unpack_csr("M", z), z["xs"], z["ys"],
-                         z["node_dofs"], z["constrained"])
-            return fe, z["omega"], z["vecs"]
-    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):
-        return None
-
-
-def plate_model(geom: PlateGeometry, n_modes: int, use_cache: bool = True):
-    """FE model and lowest ``n_modes`` eigenpairs, from the disk cache if there."""
-    path = _cache_file(geom)
-    cached = _read_cache(path) if use_cache else None
-    if cached is not None and cached[1].size >= n_modes:
-        fe, omega, vecs = cached
-        return fe, omega[:n_modes], vecs[:, :n_modes]
-    fe = cached[0] if cached is not None else _assemble_plate(geom)
-    omega, vecs = _solve_modes(fe, n_modes)
-    if use_cache:
-        _write_cache(path, fe, omega, vecs)
-    return fe, omega, vecs
-
-
-# ============================================================ evaluation
-def _hermite_1d(t: np.ndarray, h: np.ndarray, order: int) -> np.ndarray:
-    """Cubic Hermite basis on an element of length ``h``, local ``t in [0, 1]``.
-
-    Returns (4, P): [value at left node, slope at left, value at right, slope
-    at right] functions, differentiated ``order`` times with respect to x.
-    """
-    one, zero = np.ones_like(t), np.zeros_like(t)
-    if order == 0:
-        b = [1 - 3 * t**2 + 2 * t**3, h * (t - 2 * t**2 + t**3),
-             3 * t**2 - 2 * t**3, h * (t**3 - t**2)]
-    elif order == 1:
-        b = [6 * t**2 - 6 * t, h * (1 - 4 * t + 3 * t**2), 6 * t - 6 * t**2, h * (3 * t**2 - 2 * t)]
-    elif order == 2:
-        b = [12 * t - 6, h * (6 * t - 4), 6 - 12 * t, h * (6 * t - 2)]
-    elif order == 3:
-        b = [12 * one, 6 * h * one, -12 * one, 6 * h * one]
-    else:
-        b = [zero] * 4
-    return np.array(b) / h**order
-
-
-def _locate(lines: np.ndarray, v: np.ndarray, side: str):
-    """Element index, local coordinate and length for coordinates ``v``.
-
-    ``side = "right"`` puts a point on a grid line into the element after it,
-    ``"left"`` into the one before.
-    """
-    i = np.clip(np.searchsorted(lines, v, side=side) - 1, 0, lines.size - 2)
-    h = lines[i + 1] - lines[i]
-    return i, np.clip((v - lines[i]) / h, 0.0, 1.0), h
-
-
-def evaluation_matrix(fe: PlateFE, x, y, dx: int = 0, dy: int = 0,
-                      side: str = "right") -> sp.csr_matrix:
-    """Sparse (P, n_dofs) matrix giving ``d^(dx+dy) w / dx^dx dy^dy`` at points.
-
-    The BFS basis is the tensor product of 1-D cubic Hermite functions, so it
-    is evaluated exactly here (any derivative order).  Points outside the deck
-    (beyond a 1e-9 relative tolerance) give zero rows.
-    """
-    x, y = np.ravel(x).astype(float), np.ravel(y).astype(float)
-    lx, ly = fe.xs[-1], fe.ys[-1]
-    inside = ((x >= -1e-9 * lx) & (x <= lx * (1 + 1e-9))
-              & (y >= -1e-9 * ly) & (y <= ly * (1 + 1e-9)))
-    ix, tx, hx = _locate(fe.xs, x, side)
-    iy, ty, hy = _locate(fe.ys, y, side)
-    bx = _hermite_1d(tx, hx, dx)      # (4, P)
-    by = _hermite_1d(ty, hy, dy)
-    rows, cols, vals = [], [], []
-    for a in (0, 1):                  # left / right node along x
-        for b in (0, 1):              # lower / upper node along y
-            dofs = fe.node_dofs[ix + a, iy + b]          # (P, 4)
-            for k, (sx, sy) in enumerate(BFS_DOF_ORDERS):
-                vals.append(bx[2 * a + sx] * by[2 * b + sy] * inside)
-                cols.append(dofs[:, k])
-                rows.append(np.arange(x.size))
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(x.size, fe.n_dofs))
-
-
-def point_functional(fe: PlateFE, x: float, y: float, terms) -> np.ndarray:
-    """Dense (n_dofs,) functional ``sum c * d^(dx+dy) w`` at one point.
-
-    ``terms``: iterable of ``(coefficient, dx, dy)``.  Averaged over the
-    elements on both sides when the point is on a grid line.
-    """
-    total = np.zeros(fe.n_dofs)
-    for side in ("left", "right"):
-        for c, dx, dy in terms:
-            total += 0.5 * c * evaluation_matrix(fe, [x], [y], dx, dy, side).toarray()[0]
-    return total
 
 
 # ================================================================= bridge
@@ -713,49 +284,6 @@ def damping_array(damping_ratio, n_modes: int) -> np.ndarray:
 
 
 # ============================================================ scenario input
-def _key_line(path: pathlib.Path, key: str) -> str:
-    """``" (file:line)"`` of the first ``key =`` in a TOML file, or ``""``."""
-    try:
-        for no, line in enumerate(path.read_text().splitlines(), start=1):
-            if line.strip().startswith(f"{key} ") or line.strip().startswith(f"{key}="):
-                return f" ({path}:{no})"
-    except OSError:
-        pass
-    return f" ({path})"
-
-
-def resolve_data_file(name: str, base_dir: pathlib.Path) -> pathlib.Path:
-    """A ``file = ...`` path: relative to ``base_dir``, else to the package's
-    ``vbi_env/data`` folder (so ``"bridges/asvej.toml"`` always resolves)."""
-    for root in (pathlib.Path(base_dir), DATA_DIR):
-        candidate = (root / name).expanduser()
-        if candidate.exists():
-            return candidate
-    raise ScenarioError(f"bridge.file = {name!r} not found (relative to {base_dir} or {DATA_DIR})")
-
-
-def merge_bridge_file(cfg: dict, base_dir: pathlib.Path) -> dict:
-    """``cfg`` with the keys of its ``file`` TOML merged in (inline keys win).
-
-    The file holds the bridge keys at top level (columns as ``[[columns]]``)
-    or inside one ``[bridge]`` table.  Unknown keys in the file raise
-    :class:`ScenarioError` naming file and line.
-    """
-    if "file" not in cfg:
-        return dict(cfg)
-    path = resolve_data_file(str(cfg["file"]), base_dir)
-    try:
-        data = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ScenarioError(f"bridge.file {path}: {exc}") from None
-    if set(data) == {"bridge"}:          # keys given as a [bridge] table
-        data = data["bridge"]
-    for key in data:
-        if key not in PLATE_KEYS - {"file"}:
-            raise ScenarioError(f"unknown bridge key {key!r}{_key_line(path, key)}")
-    return {**data, **{k: v for k, v in cfg.items() if k != "file"}}
-
-
 def _number(cfg: dict, key: str, where: str = "bridge", positive: bool = True) -> float:
     if key not in cfg:
         raise ScenarioError(f"{where}.{key} missing")
@@ -841,5 +369,5 @@ def build_plate_bridge(cfg: dict, base_dir: pathlib.Path) -> PlateBridge:
     data folder), the inline keys overriding the file's.  Unknown keys raise
     :class:`vbi_env.errors.ScenarioError` naming the key.
     """
-    geometry, options = parse_plate_config(merge_bridge_file(cfg, pathlib.Path(base_dir)))
+    geometry, options = parse_plate_config(merge_bridge_file(cfg, base_dir, PLATE_KEYS - {"file"}))
     return PlateBridge(geometry, **options)

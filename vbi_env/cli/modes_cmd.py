@@ -21,10 +21,9 @@ def add_parser(sub):
 def load_bridge_cfg(path: pathlib.Path) -> dict:
     """The [bridge] table of a scenario, or a bridge file's table."""
     raw, _ = read_toml(path, "bridge or scenario file")
-    cfg = raw.get("bridge", raw)
-    from ..scenario import _resolve_bridge
+    from ..bridge.files import merge_bridge_file
 
-    return _resolve_bridge(cfg, path.parent)
+    return merge_bridge_file(raw.get("bridge", raw), path.parent)
 
 
 def run(args) -> dict:
