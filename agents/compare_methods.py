@@ -27,9 +27,8 @@ def main(argv=None):
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     a = p.parse_args(argv)
 
-    from vbi_env.cli.compare_cmd import find_runs, plot, summarize
-    from vbi_env.cli.run_cmd import parse_sets
-    from vbi_env.scenario import load_scenario
+    from vbi_env.scenario import load_scenario, parse_sets
+    from vbi_env.search.compare import find_runs, plot, summarize
     from vbi_env.search import run_search
 
     sc = load_scenario(a.scenario, parse_sets(a.set))

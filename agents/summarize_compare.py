@@ -10,18 +10,21 @@ crossing, and the parameters of the overall best crossing.
 from __future__ import annotations
 
 import argparse
-import json
 import pathlib
+import sys
 
 import numpy as np
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-def load_runs(folders):
-    runs = {}
-    for folder in folders:
-        for path in sorted(pathlib.Path(folder).glob("*/history.json")):
-            data = json.loads(path.read_text())
-            runs.setdefault(data["method"], []).append(data)
+
+def load_runs(folders) -> dict:
+    """Search runs below ``folders`` (:func:`vbi_env.search.compare.find_runs`), grouped by method."""
+    from vbi_env.search.compare import find_runs
+
+    runs: dict = {}
+    for data in find_runs(folders):
+        runs.setdefault(data["method"], []).append(data)
     return runs
 
 

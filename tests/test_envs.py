@@ -8,7 +8,8 @@ import pytest
 
 import vbi_env
 from vbi_env.envs.crossing import CrossingEnv
-from vbi_env.envs.search import ScenarioSearchEnv, SearchSpace, params_to_scenario
+from vbi_env.envs.search import ScenarioSearchEnv
+from vbi_env.search.space import SearchSpace, params_to_scenario
 from vbi_env.envs.vector import SB3ScenarioSearchVecEnv, ScenarioSearchVectorEnv
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

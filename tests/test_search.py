@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import vbi_env
-from vbi_env.envs.search import get_bridge
+from vbi_env.search.space import get_bridge
 from vbi_env.search import run_search
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

@@ -52,4 +52,14 @@ def _register_envs() -> None:
             register(id=env_id, entry_point=entry)
 
 
+def _register_search_methods() -> None:
+    """The RL search drivers live above the envs they train on; the search
+    layer knows them only by these entry points."""
+    from .search import register_method
+
+    for name in ("ppo", "sac"):
+        register_method(name, f"vbi_env.envs.rl_search:{name}_search")
+
+
 _register_envs()
+_register_search_methods()

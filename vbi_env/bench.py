@@ -96,7 +96,7 @@ def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False,
 
     from .bridge import build_bridge
     from .scenario import load_scenario
-    from .simulation import _results, assemble, run_system, simulate, simulate_batch
+    from .simulation import assemble, collect_results, run_system, simulate, simulate_batch
 
     path = pathlib.Path(scenario) if scenario else default_scenario_path()
     overrides = dict(overrides or {})
@@ -129,7 +129,7 @@ def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False,
         t1 = time.perf_counter()
         monitor, _ = run_system(system)
         t2 = time.perf_counter()
-        res = _results([sc], system, monitor, t2 - t0, None)[0]
+        res = collect_results([sc], system, monitor, t2 - t0, None)[0]
         t3 = time.perf_counter()
         single.append(t3 - t0)
         parts.append((t1 - t0, t2 - t1, t3 - t2))

@@ -6,6 +6,9 @@ the sha256 of a JSON description of everything that determines the content
 (:func:`content_key`).  Files are written atomically (:mod:`vbi_env.io`);
 a missing, corrupt or unreadable file reads as a miss, and a failed write
 only warns: the cache can always be deleted.
+
+In memory, :func:`memory_store` holds the process-wide caches (the built
+bridges with their sampled tables, :func:`vbi_env.search.space.get_bridge`).
 """
 from __future__ import annotations
 
@@ -20,7 +23,7 @@ import numpy as np
 
 from .io import atomic_open
 
-__all__ = ["cache_root", "cache_file", "content_key", "read_arrays", "write_arrays"]
+__all__ = ["cache_root", "cache_file", "content_key", "read_arrays", "write_arrays", "memory_store"]
 
 
 def cache_root() -> pathlib.Path:
@@ -55,3 +58,13 @@ def write_arrays(path: pathlib.Path, arrays: dict) -> None:
             np.savez(f, **arrays)
     except OSError as exc:
         warnings.warn(f"cache not written to {path}: {exc}")
+
+
+_MEMORY: dict[str, dict] = {}
+
+
+def memory_store(name: str) -> dict:
+    """The process-wide in-memory cache called ``name`` (a plain dict, created
+    on first use), e.g. ``"bridges"``: built bridges shared by the searches and
+    the environments of one process."""
+    return _MEMORY.setdefault(name, {})

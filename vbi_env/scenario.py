@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from .bridge.base import EFFECT_KINDS
 from .bridge.files import merge_bridge_file
 from .errors import ScenarioError
+from .io import atomic_write_text
 from .tomlio import read_toml
 
 TOP_KEYS = {"name", "free_vibration", "bridge", "road", "solver", "vehicles", "search", "effects", "description"}
@@ -324,7 +325,7 @@ def _parse_search(table, text, effect_names) -> SearchSpec:
 
 def dump_scenario(sc: Scenario, path) -> pathlib.Path:
     """Write ``sc.raw`` as TOML with file paths made absolute, so the copy
-    replays from any folder.  Written atomically (temp file + rename)."""
+    replays from any folder.  Written atomically (:func:`vbi_env.io.atomic_write_text`)."""
     import tomli_w
 
     raw = copy.deepcopy(sc.raw)
@@ -338,12 +339,7 @@ def dump_scenario(sc: Scenario, path) -> pathlib.Path:
         t = v.get("type", "")
         if t.endswith(".toml"):
             v["type"] = str((sc.base_dir / t).resolve())
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(tomli_w.dumps(raw), encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return atomic_write_text(path, tomli_w.dumps(raw))
 
 
 def warn_speed(sc: Scenario, vehicle_models) -> None:
@@ -352,3 +348,15 @@ def warn_speed(sc: Scenario, vehicle_models) -> None:
         if spec.speed_mps > model.max_speed_mps * (1 + 1e-9):
             warnings.warn(f"vehicles.{i}: {spec.speed_mps * 3.6:.1f} km/h exceeds the maximum "
                           f"{model.max_speed_mps * 3.6:.0f} km/h of {model.name}", stacklevel=2)
+
+
+def parse_sets(items) -> dict:
+    """``--set`` items ``["a.b=1", ...]`` -> overrides ``{"a.b": 1}`` (values
+    parsed by :func:`parse_value`); an item without ``=`` raises ScenarioError."""
+    out = {}
+    for item in items or ():
+        if "=" not in item:
+            raise ScenarioError(f"--set {item!r} must be KEY=VALUE")
+        key, value = item.split("=", 1)
+        out[key.strip()] = parse_value(value.strip())
+    return out

@@ -173,7 +173,28 @@ def static_envelope(system: CoupledSystem, member: int = 0, n_positions: int = 8
 
 
 # ------------------------------------------------------------------ results
-def _results(scenarios, system: CoupledSystem, monitor: Monitor, wall_s: float, history: History | None):
+def collect_results(scenarios, system: CoupledSystem, monitor: Monitor, wall_s: float,
+                    history: History | None) -> list[Result]:
+    """One :class:`Result` per member of an integrated batch.
+
+    Parameters
+    ----------
+    scenarios : list of Scenario
+        The batch members, in the order of ``system``.
+    system : CoupledSystem
+        The assembled batch.
+    monitor : Monitor
+        Extremes gathered by :func:`vbi_env.solver.fixed_step.advance`.
+    wall_s : float
+        Wall time (s) reported per crossing.
+    history : History or None
+        Recorded time histories (None: results without ``history``).
+
+    Raises
+    ------
+    DivergenceError
+        A member diverged or produced non-finite effects.
+    """
     st, dyn = signed_extremes(monitor.dyn_max, monitor.dyn_min, monitor.st_max, monitor.st_min)
     dafs = daf(st, dyn)
     names = [e.name for e in system.effects]
@@ -238,7 +259,7 @@ def simulate(sc: Scenario, record_history: bool = True, bridge=None) -> Result:
     start = time.perf_counter()
     system = assemble([sc], bridge=bridge)
     monitor, history = run_system(system, record_history)
-    return _results([sc], system, monitor, time.perf_counter() - start, history)[0]
+    return collect_results([sc], system, monitor, time.perf_counter() - start, history)[0]
 
 
 def simulate_batch(scenarios, record_history: bool = False, bridges: dict | None = None,
@@ -263,6 +284,6 @@ def simulate_batch(scenarios, record_history: bool = False, bridges: dict | None
         system = assemble(members, bridge=bridges[key])
         monitor, history = run_system(system, record_history)
         wall = (time.perf_counter() - start) / len(members)
-        for i, r in zip(idx, _results(members, system, monitor, wall, history)):
+        for i, r in zip(idx, collect_results(members, system, monitor, wall, history)):
             results[i] = r
     return results

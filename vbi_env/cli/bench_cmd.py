@@ -28,7 +28,7 @@ def add_parser(sub):
 def run(args) -> dict:
     from ..bench import print_bench, run_bench
     from ..errors import ScenarioError
-    from .run_cmd import parse_sets
+    from ..scenario import parse_sets
 
     sizes = None
     if args.batch_sizes:

@@ -1,15 +1,11 @@
 """``vbi compare DIR... [--plot F.png]``: best-found objective vs budget across
 search runs (each DIR is a ``vbi search --out`` folder, or a folder holding
-several of them)."""
+several of them).  The logic is :mod:`vbi_env.search.compare`."""
 from __future__ import annotations
 
-import json
-import pathlib
 import sys
 
-import numpy as np
-
-from ..errors import ScenarioError
+from ..search.compare import find_runs, plot, run_rows, summarize
 from . import add_common
 
 
@@ -21,79 +17,9 @@ def add_parser(sub):
     p.set_defaults(func=run)
 
 
-def find_runs(dirs) -> list[dict]:
-    """Every ``history.json`` in (or directly under, or anywhere below) ``dirs``."""
-    runs = []
-    for d in dirs:
-        d = pathlib.Path(d)
-        if not d.exists():
-            raise ScenarioError(f"no such folder: {d}")
-        files = [d / "history.json"] if (d / "history.json").is_file() else sorted(d.rglob("history.json"))
-        for f in files:
-            data = json.loads(f.read_text(encoding="utf-8"))
-            data["path"] = str(f.parent)
-            runs.append(data)
-    if not runs:
-        raise ScenarioError(f"no search history (history.json) under {', '.join(map(str, dirs))}")
-    return runs
-
-
-def summarize(runs: list[dict]) -> dict:
-    methods: dict = {}
-    for r in runs:
-        methods.setdefault(r["method"], []).append(r)
-    out = {}
-    for m, rs in sorted(methods.items()):
-        finals = [max(h["objective"] for h in r["history"]) for r in rs if r["history"]]
-        crossings = [len(r["history"]) for r in rs]
-        walls = [r["history"][-1]["wall_s"] for r in rs if r["history"]]
-        out[m] = {
-            "runs": len(rs), "seeds": [r["seed"] for r in rs], "crossings": crossings,
-            "best_mean": float(np.mean(finals)) if finals else None,
-            "best_std": float(np.std(finals)) if finals else None,
-            "best_max": float(np.max(finals)) if finals else None,
-            "best_min": float(np.min(finals)) if finals else None,
-            "wall_s_mean": float(np.mean(walls)) if walls else None,
-        }
-    return out
-
-
-def plot(runs: list[dict], path) -> str:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    methods = sorted({r["method"] for r in runs})
-    colors = dict(zip(methods, plt.rcParams["axes.prop_cycle"].by_key()["color"] * 3))
-    for m in methods:
-        curves = [np.array([h["best"] for h in r["history"]]) for r in runs if r["method"] == m and r["history"]]
-        for c in curves:
-            ax.step(np.arange(1, c.size + 1), c, where="post", color=colors[m], alpha=0.3, lw=0.8)
-        n = min(c.size for c in curves)
-        mean = np.mean([c[:n] for c in curves], axis=0)
-        ax.step(np.arange(1, n + 1), mean, where="post", color=colors[m], lw=2,
-                label=f"{m} (mean of {len(curves)})")
-    objective = runs[0].get("objective", "objective")
-    ax.set_xlabel("crossings simulated")
-    ax.set_ylabel(f"best {objective} found")
-    ax.set_title(f"search: {runs[0].get('scenario', '')}")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return str(path)
-
-
 def run(args) -> dict:
     runs = find_runs(args.dirs)
-    out = {"methods": summarize(runs),
-           "runs": [{"method": r["method"], "seed": r["seed"], "path": r["path"], "crossings": len(r["history"]),
-                     "best": max((h["objective"] for h in r["history"]), default=None)} for r in runs]}
+    out = {"methods": summarize(runs), "runs": run_rows(runs)}
     if args.plot:
         out["plot"] = plot(runs, args.plot)
     if not args.json:

@@ -3,20 +3,8 @@ from __future__ import annotations
 
 import sys
 
-from ..errors import ScenarioError
-from ..scenario import load_scenario, parse_value
+from ..scenario import load_scenario, parse_sets
 from . import add_common
-
-
-def parse_sets(items) -> dict:
-    """``["a.b=1", ...]`` -> ``{"a.b": 1}``."""
-    out = {}
-    for item in items or ():
-        if "=" not in item:
-            raise ScenarioError(f"--set {item!r} must be KEY=VALUE")
-        key, value = item.split("=", 1)
-        out[key.strip()] = parse_value(value.strip())
-    return out
 
 
 def add_parser(sub):

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import sys
 
+from ..scenario import parse_sets
 from . import add_common
-from .run_cmd import parse_sets
 
 
 def add_parser(sub):

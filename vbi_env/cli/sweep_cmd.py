@@ -3,9 +3,8 @@ from __future__ import annotations
 
 import sys
 
-from ..scenario import load_scenario
+from ..scenario import load_scenario, parse_sets
 from . import add_common
-from .run_cmd import parse_sets
 
 
 def add_parser(sub):

@@ -17,7 +17,7 @@ def run(args) -> dict:
     import pathlib
 
     from ..vehicles import describe_vehicle, load_vehicle
-    from .run_cmd import parse_sets
+    from ..scenario import parse_sets
 
     model = load_vehicle(args.vehicle, parse_sets(args.param), pathlib.Path.cwd())
     out = describe_vehicle(model)

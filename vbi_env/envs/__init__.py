@@ -19,9 +19,12 @@ __all__ = ["ScenarioSearchEnv", "CrossingEnv", "ScenarioSearchVectorEnv", "SB3Sc
 
 
 def __getattr__(name):
-    if name in ("ScenarioSearchEnv", "SearchSpace", "params_to_scenario"):
-        from . import search
-        return getattr(search, name)
+    if name == "ScenarioSearchEnv":
+        from .search import ScenarioSearchEnv
+        return ScenarioSearchEnv
+    if name in ("SearchSpace", "params_to_scenario"):     # re-exported from the search layer
+        from ..search import space
+        return getattr(space, name)
     if name == "CrossingEnv":
         from .crossing import CrossingEnv
         return CrossingEnv

@@ -122,7 +122,7 @@ class CrossingEnv(gym.Env):
                  objective: str | None = None, randomize: bool = False, time_limit_s: float | None = None,
                  travel_margin_m: float | None = None, record_path=None, render_mode=None):
         from ..road import build_road
-        from .search import get_bridge
+        from ..search.space import get_bridge
         from ..simulation import assemble, scenario_effects, static_envelope, vehicle_models
 
         ov = dict(overrides or {})
@@ -327,9 +327,9 @@ class CrossingEnv(gym.Env):
         """Write the rerun recording of the episode so far (closed-loop speeds
         as driven) to ``record_path``; returns the path."""
         from ..recording import record
-        from ..simulation import _results
+        from ..simulation import collect_results
 
         n = int(self.history.count[0])
         self.system.n_steps[0] = max(n - 1, 0)
-        result = _results([self.episode_scenario], self.system, self.monitor, 0.0, self.history)[0]
+        result = collect_results([self.episode_scenario], self.system, self.monitor, 0.0, self.history)[0]
         return str(record(result, self.record_path.format(episode=self.episode)))

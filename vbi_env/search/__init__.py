@@ -2,23 +2,45 @@
 
 Methods: ``random``, ``lhs`` (scipy.stats.qmc Latin hypercube), ``grid``
 (1-2 parameters), ``cmaes`` (cma, each population in one batched integration),
-``bo`` (optuna TPE, seeded), ``ppo`` and ``sac`` (stable-baselines3 on
-:class:`~vbi_env.envs.search.ScenarioSearchEnv` / the batched vector env).
+``bo`` (optuna TPE, seeded) in :mod:`vbi_env.search.methods`; ``ppo`` and
+``sac`` (stable-baselines3 on the search envs) in :mod:`vbi_env.envs.rl_search`,
+registered by ``vbi_env/__init__.py`` (this layer never imports the envs).
 
 One driver, :func:`run_search`; the budget is counted in crossings simulated.
-Resume and output files: see :mod:`vbi_env.search.core`.
+Resume and output files: see :mod:`vbi_env.search.core`.  The search space
+and candidate evaluation: :mod:`vbi_env.search.space`; comparing runs:
+:mod:`vbi_env.search.compare`.
 """
 from __future__ import annotations
 
+import importlib
 import pathlib
 import tempfile
 import time
 
 from ..errors import ScenarioError
 
-__all__ = ["run_search", "METHODS"]
+__all__ = ["run_search", "register_method", "METHODS"]
 
-METHODS = ("random", "lhs", "grid", "cmaes", "bo", "ppo", "sac")
+#: Method name -> entry point ``"module:function"`` of ``function(rec, seed)``;
+#: extended by :func:`register_method` (argparse choices read it as a list of names).
+METHODS: dict[str, str] = {name: f"vbi_env.search.methods:{name}_search"
+                           for name in ("random", "lhs", "grid", "cmaes", "bo")}
+
+
+def register_method(name: str, entry_point: str) -> None:
+    """Make ``run_search(method=name)`` call the function at ``entry_point``
+    (``"package.module:function"``, imported on first use), so a higher
+    layer can add methods that the search layer must not import."""
+    METHODS[name] = entry_point
+
+
+def resolve_method(name: str):
+    """The search function registered as ``name``."""
+    if name not in METHODS:
+        raise ScenarioError(f"--method {name!r} must be one of {', '.join(METHODS)}")
+    module, _, attr = METHODS[name].partition(":")
+    return getattr(importlib.import_module(module), attr)
 
 
 def run_search(scenario, method: str = "random", budget: int = 32, seed: int = 0, out_dir=None,
@@ -34,12 +56,10 @@ def run_search(scenario, method: str = "random", budget: int = 32, seed: int = 0
     :mod:`vbi_env.search.core`).  ``executor`` (:mod:`vbi_env.executors`)
     runs the crossings in worker processes or on Ray; default in-process.
     """
-    from ..envs.search import SearchSpace, prepare_base
     from .core import Recorder
-    from .methods import METHODS as FUNCS
+    from .space import SearchSpace, prepare_base
 
-    if method not in FUNCS:
-        raise ScenarioError(f"--method {method!r} must be one of {', '.join(METHODS)}")
+    search = resolve_method(method)
     budget = int(budget)
     if budget < 1:
         raise ScenarioError(f"--budget {budget} must be at least 1")
@@ -50,7 +70,7 @@ def run_search(scenario, method: str = "random", budget: int = 32, seed: int = 0
     rec = Recorder(base, space, budget, out, method, int(seed), progress=progress, executor=executor)
     try:
         if not rec.done:
-            FUNCS[method](rec, int(seed))
+            search(rec, int(seed))
     finally:
         rec.close()
     if rec.best_scenario_path is None and (out / "best.toml").is_file():

@@ -23,7 +23,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 import pathlib
 import sys
 import time
@@ -31,14 +30,10 @@ import warnings
 
 import numpy as np
 
-from ..envs.search import BudgetExhausted, SearchSpace, evaluate_params, params_to_scenario, shared_bridges
+from ..errors import ScenarioError
+from ..io import atomic_write_text
 from ..scenario import dump_scenario
-
-
-def _atomic_write(path: pathlib.Path, text: str) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+from .space import BudgetExhausted, SearchSpace, evaluate_params, params_to_scenario, shared_bridges
 
 
 class Recorder:
@@ -83,11 +78,8 @@ class Recorder:
         data = json.loads(path.read_text(encoding="utf-8"))
         if (data.get("method") != self.method or data.get("seed") != self.seed
                 or list(data.get("keys", [])) != list(self.space.keys)):
-            raise_from = (f"{path} holds a '{data.get('method')}' search with seed {data.get('seed')} over "
-                          f"{data.get('keys')}; use another --out to start a new search")
-            from ..errors import ScenarioError
-
-            raise ScenarioError(raise_from)
+            raise ScenarioError(f"{path} holds a '{data.get('method')}' search with seed {data.get('seed')} over "
+                                f"{data.get('keys')}; use another --out to start a new search")
         self._saved = list(data.get("history", []))
 
     @property
@@ -167,7 +159,7 @@ class Recorder:
             return
         saved_tail = self._saved[len(self.history):]        # unreplayed saved rows stay on disk
         rows = self.history + saved_tail
-        _atomic_write(self.out_dir / "history.json", json.dumps({
+        atomic_write_text(self.out_dir / "history.json", json.dumps({
             "method": self.method, "seed": self.seed, "scenario": self.base.name,
             "objective": self.space.objective, "keys": list(self.space.keys), "budget": self.budget,
             "history": rows}, indent=1, default=float))
@@ -178,9 +170,9 @@ class Recorder:
             w.writerow([r["crossings"], r["objective"], r["best"], f"{r['wall_s']:.6f}",
                         "" if r["daf"] is None else r["daf"], "" if r["peak"] is None else r["peak"]]
                        + [r["params"][k] for k in self.space.keys])
-        _atomic_write(self.out_dir / "history.csv", buf.getvalue())
+        atomic_write_text(self.out_dir / "history.csv", buf.getvalue())
         if self.best_info is not None:
-            _atomic_write(self.out_dir / "best.json", json.dumps(
+            atomic_write_text(self.out_dir / "best.json", json.dumps(
                 {"objective": self.best, "method": self.method, "seed": self.seed, "info": self.best_info},
                 indent=1, default=float))
 

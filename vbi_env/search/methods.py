@@ -1,13 +1,15 @@
 """Search methods.  Each is ``method(rec, rng_seed)`` and works in the unit cube
 [0, 1]^d of the search space; ``rec`` (a :class:`~vbi_env.search.core.Recorder`)
 evaluates physical candidates in batches and stops at the budget.
+
+The reinforcement-learning methods (``ppo``, ``sac``) train on the search
+environments, so they live above them, in :mod:`vbi_env.envs.rl_search`.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ..errors import ScenarioError
-from .core import BudgetExhausted
 
 BATCH = 16          # candidates per simulate_batch call for the batch methods
 
@@ -90,45 +92,5 @@ def bo_search(rec, seed: int):
         study.tell(trial, got[0]["objective"])
 
 
-def _rl_search(rec, seed: int, algo: str):
-    import torch
-    from stable_baselines3 import PPO, SAC
-
-    from ..envs.search import ScenarioSearchEnv
-    from ..envs.vector import SB3ScenarioSearchVecEnv, ScenarioSearchVectorEnv
-
-    torch.manual_seed(seed)
-    torch.set_num_threads(1)
-    env = ScenarioSearchEnv(rec.base, evaluator=rec)
-    if algo == "ppo":
-        n_envs = int(min(8, max(1, rec.budget // 4)))
-        venv = ScenarioSearchVectorEnv(num_envs=n_envs, env=env)
-        sb3env = SB3ScenarioSearchVecEnv(vector_env=venv)
-        n_steps = int(max(2, min(16, rec.budget // n_envs)))
-        model = PPO("MlpPolicy", sb3env, n_steps=n_steps, batch_size=n_steps * n_envs, n_epochs=5,
-                    gamma=0.0, gae_lambda=1.0, learning_rate=3e-3, ent_coef=0.0, seed=seed, verbose=0,
-                    policy_kwargs={"net_arch": [16]}, device="cpu")
-    else:
-        model = SAC("MlpPolicy", env, learning_starts=int(min(20, max(2, rec.budget // 4))), batch_size=32,
-                    gamma=0.0, train_freq=1, gradient_steps=1, learning_rate=3e-3, seed=seed, verbose=0,
-                    policy_kwargs={"net_arch": [32, 32]}, device="cpu")
-    try:
-        model.learn(total_timesteps=10 * rec.budget + 100)
-    except BudgetExhausted:
-        pass
-    return model
-
-
-def ppo_search(rec, seed: int):
-    """PPO (stable-baselines3) on the batched vector env (gamma = 0: a bandit);
-    every rollout step simulates ``n_envs`` crossings in one batch."""
-    return _rl_search(rec, seed, "ppo")
-
-
-def sac_search(rec, seed: int):
-    """SAC (stable-baselines3) on the single ScenarioSearchEnv (gamma = 0)."""
-    return _rl_search(rec, seed, "sac")
-
-
 METHODS = {"random": random_search, "lhs": lhs_search, "grid": grid_search, "cmaes": cmaes_search,
-           "bo": bo_search, "ppo": ppo_search, "sac": sac_search}
+           "bo": bo_search}
