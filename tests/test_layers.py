@@ -1,0 +1,120 @@
+"""The package's layers import downward only (README, design section).
+
+Every module of ``vbi_env`` is parsed with :mod:`ast`; every import
+statement counts, including the lazy ones inside functions.  A module may
+import only units of a strictly lower layer (or its own unit).  A new
+top-level module or package must be given a layer here.
+"""
+from __future__ import annotations
+
+import ast
+import pathlib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "vbi_env"
+
+#: Layer of each top-level unit of vbi_env (module or sub-package); lower is more basic.
+LAYERS = {
+    "errors": 0,
+    "tomlio": 1, "io": 1,
+    "cache": 2, "validation": 2,
+    "vehicles": 3, "road": 3, "bridge": 3, "effects": 3,
+    "coupling": 4, "scenario": 4,
+    "solver": 5,
+    "simulation": 6,
+    "search": 7, "recording": 7, "executors": 7, "verification": 7,
+    "envs": 8, "sweep": 8, "stats": 8, "bench": 8,
+    "cli": 9,
+    "": 10,                      # vbi_env/__init__.py: wires the layers (env and search-method registration)
+}
+
+
+def module_name(path: pathlib.Path) -> str:
+    """Dotted name of a file of the package (``vbi_env.bridge.beam``)."""
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def imports_in(source: str, package: str) -> list[tuple[int, str]]:
+    """``(line, absolute dotted target)`` of every import in ``source``, a
+    module of ``package``; ``from pkg import name`` gives ``pkg.name`` (it
+    may be a module).  Imports inside functions count as well."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                parts = package.split(".")
+                target = ".".join(parts[: len(parts) - node.level + 1] + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            out += [(node.lineno, f"{target}.{a.name}") for a in node.names]
+    return out
+
+
+def imported_modules(path: pathlib.Path) -> list[tuple[int, str]]:
+    """:func:`imports_in` of a file of the repository."""
+    name = module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    return imports_in(path.read_text(encoding="utf-8"), package)
+
+
+def unit_of(dotted: str) -> str | None:
+    """Top-level unit of a ``vbi_env`` module (``""`` for the package root), None outside."""
+    parts = dotted.split(".")
+    if parts[0] != "vbi_env":
+        return None
+    if len(parts) > 1 and ((PACKAGE / parts[1]).is_dir() or (PACKAGE / f"{parts[1]}.py").exists()):
+        return parts[1]
+    return ""
+
+
+def package_files() -> list[pathlib.Path]:
+    return sorted(PACKAGE.rglob("*.py"))
+
+
+def test_every_unit_has_a_layer():
+    units = {unit_of(module_name(f)) for f in package_files()}
+    assert units - set(LAYERS) == set(), "give the new module a layer in tests/test_layers.py"
+
+
+@pytest.mark.parametrize("path", package_files(), ids=lambda p: str(p.relative_to(ROOT)))
+def test_imports_point_down(path):
+    own = unit_of(module_name(path))
+    upward = []
+    for line, target in imported_modules(path):
+        unit = unit_of(target)
+        if unit is None or unit == own:
+            continue
+        if LAYERS[unit] >= LAYERS[own]:
+            upward.append(f"{path.relative_to(ROOT)}:{line} imports {target} "
+                          f"(layer {LAYERS[unit]} from layer {LAYERS[own]})")
+    assert upward == []
+
+
+@pytest.mark.parametrize("path", package_files() + sorted((ROOT / "agents").glob("*.py")),
+                         ids=lambda p: str(p.relative_to(ROOT)))
+def test_no_private_name_is_imported_across_modules(path):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    private = [f"{path.relative_to(ROOT)}:{node.lineno} imports {a.name} from {node.module}"
+               for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module != "__future__"
+               for a in node.names if a.name.startswith("_")]
+    assert private == []
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "agents").glob("*.py")), ids=lambda p: p.name)
+def test_agents_use_the_package_api_not_the_cli(path):
+    uses_cli = [f"{path.name}:{line} imports {target}" for line, target in imported_modules(path)
+                if target == "vbi_env.cli" or target.startswith("vbi_env.cli.")]
+    assert uses_cli == []
+
+
+def test_the_check_sees_lazy_relative_imports():
+    """An upward import hidden in a function and written relative is found."""
+    probe = "import numpy\n\ndef f():\n    from ..envs.search import ScenarioSearchEnv\n"
+    assert imports_in(probe, "vbi_env.search") == [(1, "numpy"), (4, "vbi_env.envs.search.ScenarioSearchEnv")]
+    assert unit_of("vbi_env.envs.search.ScenarioSearchEnv") == "envs"
+    assert LAYERS["envs"] > LAYERS["search"]
