@@ -52,6 +52,7 @@ import math
 import pathlib
 import re
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -212,57 +213,71 @@ def _spawn_viewer(path: pathlib.Path) -> None:
         warnings.warn(f"could not open the rerun viewer ({exc}); open {path} with `rerun {path}`")
 
 
-def record(result, path, spawn: bool = False, *, fps: float = 25.0, deflection_scale: float | None = None,
-           residual: bool = True, nx: int | None = None, ny: int | None = None) -> pathlib.Path:
-    """Write a rerun recording of ``result`` (needs ``result.history``) to ``path``.
+@dataclass(frozen=True)
+class Frames:
+    """The 3-D frames of a recording: history rows ``rows`` (F,) at ``fps``
+    frames per simulated second, out of the samples at ``time_s`` (T,)."""
 
-    ``fps``: mesh / 3-D frames per simulated second; ``deflection_scale``:
-    vertical exaggeration of the deck (default: a round number that makes the
-    largest deflection about 4 % of the span).  ``spawn`` also opens the
-    viewer (a warning, not an error, when that fails).  Returns the path.
-    """
+    time_s: np.ndarray
+    rows: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return int(self.rows.size)
+
+    @staticmethod
+    def index(time_s) -> list:
+        """The ``time`` timeline column of samples at ``time_s`` (s)."""
+        import rerun as rr
+
+        return [rr.TimeColumn("time", duration=np.asarray(time_s, float))]
+
+
+@dataclass(frozen=True)
+class Deck:
+    """The drawn deck: deflection ``u`` (F, P) (m, down positive) on the grid
+    ``(xg, yg)`` (P,) of shape ``grid_shape``, drawn ``scale`` times enlarged
+    at the entity ``path``."""
+
+    u: np.ndarray
+    xg: np.ndarray
+    yg: np.ndarray
+    grid_shape: tuple
+    scale: float
+    path: str
+
+
+def log_deck(rec, result, frames: Frames, deflection_scale, residual: bool, nx, ny) -> Deck:
+    """The deck mesh: static triangles, one vertex set per frame."""
     import rerun as rr
-    import rerun.blueprint as rrb
 
-    if result.history is None:
-        raise ValueError("record() needs a result simulated with record_history=True")
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    hist, system = result.history, result.system
-    bridge = system.bridge
-    t = np.asarray(hist["time_s"], float)
-    L, W = float(bridge.length_m), float(bridge.width_m)
-    nq = system.tables.minv.shape[0]
-    nm = bridge.n_modes
-
-    rec = rr.RecordingStream("vbi_env", recording_id=f"vbi-{entity_name(result.scenario.name)}")
-    rec.save(path)
-    tl = lambda tt: [rr.TimeColumn("time", duration=np.asarray(tt, float))]  # noqa: E731
-    rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-
-    # ---------------------------------------------------------- deck mesh
-    rows = _frame_rows(t, fps)
-    F = rows.size
+    bridge = result.system.bridge
     xg, yg, tris, grid_shape = _deck_grid(bridge, nx, ny)
-    P = xg.size
-    u = deflection_field(result, rows, xg, yg, residual=residual)        # (F, P) m, down +
+    u = deflection_field(result, frames.rows, xg, yg, residual=residual)        # (F, P) m, down +
     umax = float(np.max(np.abs(u))) if u.size else 0.0
-    scale = float(deflection_scale) if deflection_scale else nice_scale(0.04 * L / umax if umax > 0 else 1.0)
-    deck_path = f"bridge/deck_deflection_x{scale:g}"
-    verts = np.empty((F, P, 3), np.float32)
+    scale = (float(deflection_scale) if deflection_scale
+             else nice_scale(0.04 * float(bridge.length_m) / umax if umax > 0 else 1.0))
+    deck = Deck(u, xg, yg, grid_shape, scale, f"bridge/deck_deflection_x{scale:g}")
+    P = xg.size
+    verts = np.empty((frames.count, P, 3), np.float32)
     verts[:, :, 0] = xg
     verts[:, :, 1] = yg
     verts[:, :, 2] = -scale * u
-    rec.log(deck_path, rr.Mesh3D.from_fields(triangle_indices=tris, albedo_factor=[150, 160, 175, 255]),
+    rec.log(deck.path, rr.Mesh3D.from_fields(triangle_indices=tris, albedo_factor=[150, 160, 175, 255]),
             static=True)
-    rec.send_columns(deck_path, indexes=tl(t[rows]),
-                     columns=rr.Mesh3D.columns(vertex_positions=verts.reshape(-1, 3)).partition([P] * F))
+    rec.send_columns(deck.path, indexes=frames.index(frames.time_s[frames.rows]),
+                     columns=rr.Mesh3D.columns(vertex_positions=verts.reshape(-1, 3)).partition([P] * frames.count))
+    return deck
 
-    # --------------------------------------------------------- road / effects
-    yw_all = wheel_lateral(result)
-    xw_all = hist["wheel_x_m"]
+
+def log_road_and_effects(rec, result) -> None:
+    """Static wheel-track lines over the travelled road and the effect points."""
+    import rerun as rr
+
+    system, xw_all = result.system, result.history["wheel_x_m"]
+    L, W = float(system.bridge.length_m), float(system.bridge.width_m)
     x_lo, x_hi = float(min(np.min(xw_all), 0.0)), float(max(np.max(xw_all), L))
-    tracks = np.unique(np.round(yw_all, 3))
+    tracks = np.unique(np.round(wheel_lateral(result), 3))
     rec.log("bridge/road", rr.LineStrips3D([[[x_lo, y, 0.0], [x_hi, y, 0.0]] for y in tracks],
                                            colors=[[90, 90, 90]], radii=0.03), static=True)
     if system.effects:
@@ -271,78 +286,120 @@ def record(result, path, spawn: bool = False, *, fps: float = 25.0, deflection_s
                                               labels=[e.name for e in system.effects],
                                               colors=[[230, 80, 30]], radii=0.12), static=True)
 
-    # ---------------------------------------------------------- vehicles
-    # contact heights: the drawn deck deflection at the wheel (0 off the deck)
-    xwf = xw_all[rows]                                                    # (F, W)
-    ywf = np.broadcast_to(yw_all, xwf.shape)
-    uw = _bilinear(u.reshape(F, *grid_shape), L, W, xwf, ywf) * ((xwf >= 0.0) & (xwf <= L))
-    zc = -scale * uw
-    fwf = hist["wheel_force_N"][rows]
-    max_load = float(np.max(np.abs(system.tables.static_load))) or 1.0
-    arrow_scale = 2.0 / max_load                                          # 2 m per largest static wheel load
-    palette = [[31, 119, 180], [44, 160, 44], [148, 103, 189], [214, 39, 40], [255, 127, 14]]
-    force = hist["wheel_force_N"]
-    for v, veh in enumerate(system.vehicles):
-        base = vehicle_entity(v, veh)
-        sl = system.wheel_slices[v]
-        ws = np.arange(sl.start, sl.stop)
-        nw = ws.size
-        color = palette[v % len(palette)]
-        pts = np.stack([xwf[:, ws], ywf[:, ws], zc[:, ws]], axis=-1)    # (F, w, 3)
-        rec.send_columns(f"{base}/contacts", indexes=tl(t[rows]),
-                         columns=rr.Points3D.columns(positions=pts.reshape(-1, 3)).partition([nw] * F))
-        rec.log(f"{base}/contacts", rr.Points3D.from_fields(colors=[color], radii=0.15), static=True)
-        vec = np.zeros_like(pts)
-        vec[:, :, 2] = -arrow_scale * fwf[:, ws]
-        rec.send_columns(f"{base}/force_arrows", indexes=tl(t[rows]),
-                         columns=rr.Arrows3D.columns(origins=(pts - vec).reshape(-1, 3),
-                                                     vectors=vec.reshape(-1, 3)).partition([nw] * F))
-        rec.log(f"{base}/force_arrows", rr.Arrows3D.from_fields(colors=[[220, 50, 50]], radii=0.05), static=True)
-        # one box per unit, in the vehicle frame (xi <= 0 behind the front axle): from its rearmost
-        # axle - 0.8 m to its front axle + 1.2 m, a trailer reaching forward to the unit ahead
-        xi = np.asarray(veh.wheel_xi_m, float)
-        dirv = float(system.kin.direction[result.member, v])
-        x_front = xwf[:, ws[0]] - dirv * xi[0]                              # front axle, bridge frame (F,)
-        prev_rear = None
-        for unit, ks in _unit_groups(veh.wheel_names).items():
-            wk = ws[ks]
-            xi_rear = xi[ks].min() - 0.8
-            xi_top = xi[ks].max() + 1.2 if prev_rear is None else prev_rear + 0.3
-            prev_rear = xi[ks].min()
-            xa, xb = x_front + dirv * xi_rear, x_front + dirv * xi_top
-            eta = np.abs(np.asarray(veh.wheel_eta_m, float)[ks]).max() if len(ks) else 1.0
-            centers = np.stack([(xa + xb) / 2, ywf[:, wk].mean(axis=1), zc[:, wk].mean(axis=1) + 2.0], -1)
-            half = np.stack([np.abs(xb - xa) / 2, np.full(F, max(eta, 0.5) + 0.35), np.full(F, 1.2)], -1)
-            rec.send_columns(f"{base}/{entity_name(unit)}/body", indexes=tl(t[rows]),
-                             columns=rr.Boxes3D.columns(centers=centers, half_sizes=half))
-            rec.log(f"{base}/{entity_name(unit)}/body",
-                    rr.Boxes3D.from_fields(colors=[color + [110]], fill_mode="solid"), static=True)
-        for k, w in enumerate(ws):
-            rec.send_columns(f"{base}/{entity_name(veh.wheel_names[k])}/force", indexes=tl(t),
-                             columns=rr.Scalars.columns(scalars=force[:, w]))
-        dsl = system.dof_slices[v]
-        for k, dof in enumerate(veh.dof_names):
-            rec.send_columns(f"vehicle_dofs/{base.split('/', 1)[1]}/{entity_name(dof)}", indexes=tl(t),
-                             columns=rr.Scalars.columns(scalars=hist["state"][:, dsl.start + k]))
 
-    # ----------------------------------------------------- bridge / effects
-    for j in range(nm):
-        rec.send_columns(f"bridge/modal/q{j + 1}", indexes=tl(t),
+@dataclass(frozen=True)
+class Contacts:
+    """Wheel contact points per frame: ``x``, ``y``, drawn height ``z`` (F, W)
+    (m) and force ``force_N`` (F, W); ``arrow_scale`` (m/N) of the force arrows."""
+
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    force_N: np.ndarray
+    arrow_scale: float
+
+
+def wheel_contacts(result, frames: Frames, deck: Deck) -> Contacts:
+    """Contact points on the drawn deck (its deflection at the wheel, 0 off the deck)."""
+    system, hist = result.system, result.history
+    L, W = float(system.bridge.length_m), float(system.bridge.width_m)
+    x = hist["wheel_x_m"][frames.rows]                                              # (F, W)
+    y = np.broadcast_to(wheel_lateral(result), x.shape)
+    uw = _bilinear(deck.u.reshape(frames.count, *deck.grid_shape), L, W, x, y) * ((x >= 0.0) & (x <= L))
+    max_load = float(np.max(np.abs(system.tables.static_load))) or 1.0
+    return Contacts(x, y, -deck.scale * uw, hist["wheel_force_N"][frames.rows],
+                    2.0 / max_load)                                                 # 2 m per largest static load
+
+
+PALETTE = ([31, 119, 180], [44, 160, 44], [148, 103, 189], [214, 39, 40], [255, 127, 14])
+
+
+def log_vehicle(rec, result, v: int, frames: Frames, contacts: Contacts) -> None:
+    """Vehicle ``v``: contact points, force arrows, unit boxes, wheel-force and DOF series."""
+    import rerun as rr
+
+    system, hist = result.system, result.history
+    veh = system.vehicles[v]
+    base = vehicle_entity(v, veh)
+    sl = system.wheel_slices[v]
+    ws = np.arange(sl.start, sl.stop)
+    nw, F = ws.size, frames.count
+    color = PALETTE[v % len(PALETTE)]
+    at_frames = frames.index(frames.time_s[frames.rows])
+    pts = np.stack([contacts.x[:, ws], contacts.y[:, ws], contacts.z[:, ws]], axis=-1)    # (F, w, 3)
+    rec.send_columns(f"{base}/contacts", indexes=at_frames,
+                     columns=rr.Points3D.columns(positions=pts.reshape(-1, 3)).partition([nw] * F))
+    rec.log(f"{base}/contacts", rr.Points3D.from_fields(colors=[color], radii=0.15), static=True)
+    vec = np.zeros_like(pts)
+    vec[:, :, 2] = -contacts.arrow_scale * contacts.force_N[:, ws]
+    rec.send_columns(f"{base}/force_arrows", indexes=at_frames,
+                     columns=rr.Arrows3D.columns(origins=(pts - vec).reshape(-1, 3),
+                                                 vectors=vec.reshape(-1, 3)).partition([nw] * F))
+    rec.log(f"{base}/force_arrows", rr.Arrows3D.from_fields(colors=[[220, 50, 50]], radii=0.05), static=True)
+    log_unit_boxes(rec, result, v, ws, at_frames, contacts, color)
+    everywhere = frames.index(frames.time_s)
+    for k, w in enumerate(ws):
+        rec.send_columns(f"{base}/{entity_name(veh.wheel_names[k])}/force", indexes=everywhere,
+                         columns=rr.Scalars.columns(scalars=hist["wheel_force_N"][:, w]))
+    dsl = system.dof_slices[v]
+    for k, dof in enumerate(veh.dof_names):
+        rec.send_columns(f"vehicle_dofs/{base.split('/', 1)[1]}/{entity_name(dof)}", indexes=everywhere,
+                         columns=rr.Scalars.columns(scalars=hist["state"][:, dsl.start + k]))
+
+
+def log_unit_boxes(rec, result, v: int, ws, at_frames, contacts: Contacts, color) -> None:
+    """One box per unit of vehicle ``v``, in the vehicle frame (xi <= 0 behind
+    the front axle): from its rearmost axle - 0.8 m to its front axle + 1.2 m,
+    a trailer reaching forward to the unit ahead; 2 m above the drawn deck."""
+    import rerun as rr
+
+    veh = result.system.vehicles[v]
+    base = vehicle_entity(v, veh)
+    F = contacts.x.shape[0]
+    xi = np.asarray(veh.wheel_xi_m, float)
+    dirv = float(result.system.kin.direction[result.member, v])
+    x_front = contacts.x[:, ws[0]] - dirv * xi[0]                              # front axle, bridge frame (F,)
+    prev_rear = None
+    for unit, ks in _unit_groups(veh.wheel_names).items():
+        wk = ws[ks]
+        xi_rear = xi[ks].min() - 0.8
+        xi_top = xi[ks].max() + 1.2 if prev_rear is None else prev_rear + 0.3
+        prev_rear = xi[ks].min()
+        xa, xb = x_front + dirv * xi_rear, x_front + dirv * xi_top
+        eta = np.abs(np.asarray(veh.wheel_eta_m, float)[ks]).max() if len(ks) else 1.0
+        centers = np.stack([(xa + xb) / 2, contacts.y[:, wk].mean(axis=1), contacts.z[:, wk].mean(axis=1) + 2.0], -1)
+        half = np.stack([np.abs(xb - xa) / 2, np.full(F, max(eta, 0.5) + 0.35), np.full(F, 1.2)], -1)
+        rec.send_columns(f"{base}/{entity_name(unit)}/body", indexes=at_frames,
+                         columns=rr.Boxes3D.columns(centers=centers, half_sizes=half))
+        rec.log(f"{base}/{entity_name(unit)}/body",
+                rr.Boxes3D.from_fields(colors=[color + [110]], fill_mode="solid"), static=True)
+
+
+def log_bridge_series(rec, result, frames: Frames) -> None:
+    """Modal coordinates, each effect's dynamic and static history and its DAF."""
+    import rerun as rr
+
+    system, hist = result.system, result.history
+    nq = system.tables.minv.shape[0]
+    everywhere = frames.index(frames.time_s)
+    for j in range(system.bridge.n_modes):
+        rec.send_columns(f"bridge/modal/q{j + 1}", indexes=everywhere,
                          columns=rr.Scalars.columns(scalars=hist["state"][:, nq + j]))
     for i, eff in enumerate(system.effects):
         name = entity_name(eff.name).replace("/", "_")
-        rec.send_columns(f"effects/{name}/dynamic", indexes=tl(t),
+        rec.send_columns(f"effects/{name}/dynamic", indexes=everywhere,
                          columns=rr.Scalars.columns(scalars=hist["effect_dyn"][:, i]))
-        rec.send_columns(f"effects/{name}/static", indexes=tl(t),
+        rec.send_columns(f"effects/{name}/static", indexes=everywhere,
                          columns=rr.Scalars.columns(scalars=hist["effect_static"][:, i]))
         d = result.effects[i]["daf"]
         rec.log(f"effects/{name}/daf", rr.TextDocument(f"DAF {'-' if d is None else f'{d:.4f}'}"), static=True)
-    residual_drawn = bool(residual and bridge.quasi_static_correction)
-    rec.log("description", rr.TextDocument(_description(result, scale, arrow_scale, deck_path, residual_drawn),
-                                           media_type=rr.MediaType.MARKDOWN), static=True)
 
-    # ---------------------------------------------------------- blueprint
-    blueprint = rrb.Blueprint(
+
+def blueprint():
+    """The viewer layout: 3-D crossing and description above, time series below."""
+    import rerun.blueprint as rrb
+
+    return rrb.Blueprint(
         rrb.Vertical(
             rrb.Horizontal(
                 rrb.Spatial3DView(name="crossing", origin="/", contents=["/bridge/**", "/vehicles/**"]),
@@ -355,7 +412,42 @@ def record(result, path, spawn: bool = False, *, fps: float = 25.0, deflection_s
                          rrb.TimeSeriesView(name="vehicle DOFs", origin="/vehicle_dofs"))),
             row_shares=[3, 2]),
         collapse_panels=True)
-    rec.send_blueprint(blueprint)
+
+
+def record(result, path, spawn: bool = False, *, fps: float = 25.0, deflection_scale: float | None = None,
+           residual: bool = True, nx: int | None = None, ny: int | None = None) -> pathlib.Path:
+    """Write a rerun recording of ``result`` (needs ``result.history``) to ``path``.
+
+    ``fps``: mesh / 3-D frames per simulated second; ``deflection_scale``:
+    vertical exaggeration of the deck (default: a round number that makes the
+    largest deflection about 4 % of the span); ``residual``: draw the
+    quasi-static residual in the deck mesh; ``nx``, ``ny``: deck grid points
+    (default about one per 0.5 m along x).  ``spawn`` also opens the viewer
+    (a warning, not an error, when that fails).  Returns the path.
+    """
+    import rerun as rr
+
+    if result.history is None:
+        raise ValueError("record() needs a result simulated with record_history=True")
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    t = np.asarray(result.history["time_s"], float)
+    frames = Frames(t, _frame_rows(t, fps))
+
+    rec = rr.RecordingStream("vbi_env", recording_id=f"vbi-{entity_name(result.scenario.name)}")
+    rec.save(path)
+    rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    deck = log_deck(rec, result, frames, deflection_scale, residual, nx, ny)
+    log_road_and_effects(rec, result)
+    contacts = wheel_contacts(result, frames, deck)
+    for v in range(len(result.system.vehicles)):
+        log_vehicle(rec, result, v, frames, contacts)
+    log_bridge_series(rec, result, frames)
+    residual_drawn = bool(residual and result.system.bridge.quasi_static_correction)
+    rec.log("description", rr.TextDocument(_description(result, deck.scale, contacts.arrow_scale, deck.path,
+                                                        residual_drawn),
+                                           media_type=rr.MediaType.MARKDOWN), static=True)
+    rec.send_blueprint(blueprint())
     rec.flush()
     del rec
     if spawn:
