@@ -31,14 +31,3 @@ class RoadProfile(ABC):
     @abstractmethod
     def slope(self, x_m, track) -> np.ndarray:
         """Exact ``dr/dx`` (dimensionless) at ``x_m`` on ``track``, broadcast."""
-
-    def tabulate(self, x_min_m: float, x_max_m: float, dx_m: float):
-        """Sample both tracks on a uniform grid for the solver's fast path.
-
-        Returns ``(x0_m, dx_m, heights (2, n), slopes (2, n))``.
-        """
-        n = int(np.ceil((x_max_m - x_min_m) / dx_m)) + 1
-        x = x_min_m + dx_m * np.arange(n)
-        heights = np.stack([self.height(x, 0), self.height(x, 1)])
-        slopes = np.stack([self.slope(x, 0), self.slope(x, 1)])
-        return float(x_min_m), float(dx_m), heights, slopes
