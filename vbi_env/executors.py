@@ -31,20 +31,19 @@ __all__ = ["blas_env", "Executor", "InProcessExecutor", "ProcessExecutor", "RayE
 
 EXECUTOR_KINDS = ("inprocess", "process", "ray")
 
-_BRIDGES: dict = {}          # per-process cache of built bridges (building one can take seconds)
-
-
 def run_chunk(scenarios: Sequence) -> list[dict]:
     """Simulate a chunk of scenarios in this process; result dicts in order.
 
     The worker function of every executor (it must stay importable at module
     level so process pools and Ray can pickle it by reference).
     """
+    from .cache import memory_store
     from .simulation import simulate_batch
 
     if not scenarios:
         return []
-    return [r.to_dict() for r in simulate_batch(list(scenarios), record_history=False, bridges=_BRIDGES)]
+    bridges = memory_store("bridges")       # per process: a bridge and its tables are built once
+    return [r.to_dict() for r in simulate_batch(list(scenarios), record_history=False, bridges=bridges)]
 
 
 def blas_env() -> dict:
