@@ -18,8 +18,8 @@ element model of the whole deck with many elements per span:
   shear at a section then follow by statics from the reactions left of the
   section, so ``I_M`` and ``I_V`` are exact too; a deflection between nodes
   uses the Hermite interpolant (exact outside the loaded element, error
-  ~ (h/L)^3 inside it).  Static solves use the banded Cholesky factor of the
-  free-DOF stiffness (half-bandwidth 3).
+  ~ (h/L)^3 inside it).  The flexibility matrix comes from the banded
+  Cholesky factor of the free-DOF stiffness (half-bandwidth 3).
 * Modal effects ``E_j`` follow model-spec eq. 53 generalised,
   ``omega_j^2 * integral I_E(s) m Phi_j(s) ds``, by Gauss quadrature split at
   the effect point (the kink of the influence line).
@@ -242,14 +242,6 @@ class BeamBridge(ModalBridge):
         dofs, weights = self._interp_weights(x_m, derivative)
         return np.einsum("sd,sdk->sk", weights, dof_values[dofs])
 
-    def _interp_rows(self, x_m) -> np.ndarray:
-        """Dense interpolation rows (S, 2 n_nodes) mapping DOFs to ``w(x)``:
-        the consistent nodal loads of unit forces at ``x``."""
-        dofs, weights = self._interp_weights(x_m)
-        rows = np.zeros((dofs.shape[0], 2 * self._mesh.nodes_m.size))
-        np.put_along_axis(rows, dofs, weights, axis=1)
-        return rows
-
     def mode_shapes(self, x_m, y_m=None) -> np.ndarray:
         x = np.asarray(x_m, dtype=float)
         return self._interpolate(x, self._modes_full).reshape(x.shape + (self.n_modes,))
@@ -259,15 +251,26 @@ class BeamBridge(ModalBridge):
         return self._interpolate(x, self._modes_full, derivative=True).reshape(x.shape + (self.n_modes,))
 
     # ----------------------------------------------------------------- statics
-    def _solve_free(self, loads_free: np.ndarray) -> np.ndarray:
-        """Free-DOF displacements ``K_ff^-1 f`` (banded Cholesky) of loads (n_free, S)."""
-        return scipy.linalg.cho_solve_banded((self._Kff_cholesky, False), loads_free)
+    @functools.cached_property
+    def _compliance(self) -> np.ndarray:
+        """Full-DOF flexibility matrix (2 n_nodes square, m/N): ``K_ff^-1`` from
+        the banded Cholesky factor on the free DOFs, zero on the supported ones.
+        A few hundred DOFs: formed once (about 1 ms), it turns every static
+        solve into a gather of four columns per load point."""
+        f = self._mesh.free_dofs
+        n = 2 * self._mesh.nodes_m.size
+        C = np.zeros((n, n))
+        C[np.ix_(f, f)] = scipy.linalg.cho_solve_banded((self._Kff_cholesky, False), np.eye(f.size))
+        return C
+
+    def _unit_load_displacements(self, x_m) -> np.ndarray:
+        """DOF displacements (2 n_nodes, S) under unit downward forces at ``x_m``
+        (consistent nodal loads ``N(x)``: four compliance columns per point)."""
+        dofs, weights = self._interp_weights(x_m)
+        return np.einsum("sd,sdn->ns", weights, self._compliance[dofs])     # C symmetric: gather rows
 
     def flexibility(self, xp_m, yp_m, x_m, y_m) -> np.ndarray:
-        f = self._mesh.free_dofs
-        u = np.zeros((2 * self._mesh.nodes_m.size, np.size(x_m)))
-        u[f] = self._solve_free(self._interp_rows(x_m)[:, f].T)      # displacements per unit load
-        return self._interpolate(xp_m, u)
+        return self._interpolate(xp_m, self._unit_load_displacements(x_m))
 
     @functools.cached_property
     def _reaction_fields(self) -> np.ndarray:
@@ -278,9 +281,8 @@ class BeamBridge(ModalBridge):
         as the force the supports exert downward, so up-positive reactions are
         ``h_s - G^T h_f`` with ``G = K_ff^-1 K_fs``: ``z = e_s - G`` on the free DOFs.
         """
-        f, sup = self._mesh.free_dofs, 2 * self._mesh.support_nodes
-        z = np.zeros((2 * self._mesh.nodes_m.size, sup.size))
-        z[f] = -self._solve_free(self._K[np.ix_(f, sup)])
+        sup = 2 * self._mesh.support_nodes
+        z = -self._compliance @ self._K[:, sup]
         z[sup, np.arange(sup.size)] = 1.0
         return z
 
