@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import vbi_env
-from vbi_env.search.space import get_bridge
+from vbi_env.search.space import SearchSpace, get_bridge
 from vbi_env.search import run_search
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -95,3 +95,19 @@ def test_bad_method_and_grid_dims():
         run_search(cheap(), "nope", 4, progress=False)
     with pytest.raises(ScenarioError, match="grid"):
         run_search(cheap(), "grid", 8, progress=False)
+
+
+def midpoint_search(rec, seed):
+    """A registered test method: the centre of the search box, once."""
+    rec(rec.space.from_unit(np.full(rec.space.dim, 0.5))[None, :])
+
+
+def test_a_registered_method_runs_through_run_search(tmp_path, monkeypatch):
+    import vbi_env.search as search
+
+    monkeypatch.setitem(search.METHODS, "midpoint", f"{__name__}:midpoint_search")
+    out = run_search(cheap(), "midpoint", 3, seed=0, out_dir=tmp_path, progress=False)
+    assert out["crossings"] == 1
+    space = SearchSpace.from_scenario(cheap())
+    assert list(out["history"][0]["params"].values()) == pytest.approx(0.5 * (space.low + space.high))
+    assert {"ppo", "sac"} <= set(search.METHODS)           # registered by vbi_env/__init__.py
