@@ -8,6 +8,8 @@
   ``gymnasium.vector.VectorEnv`` (B crossings per ``simulate_batch`` call) and
   :class:`~vbi_env.envs.vector.SB3ScenarioSearchVecEnv`, its stable-baselines3
   ``VecEnv`` adapter.
+* :mod:`~vbi_env.envs.rl_search`: the ``ppo`` / ``sac`` drivers of ``vbi search``
+  (they train on these envs, so they live here; the search layer wraps nothing above it).
 
 The environments own episode state and action mapping only; the physics is in
 :mod:`vbi_env.coupling` / :mod:`vbi_env.solver`.  Heavy imports stay lazy.
