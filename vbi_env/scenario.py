@@ -17,7 +17,9 @@ import warnings
 from dataclasses import dataclass, field
 
 from .bridge.base import EFFECT_KINDS
+from .bridge.files import merge_bridge_file
 from .errors import ScenarioError
+from .io import atomic_write_text
 from .tomlio import read_toml
 
 TOP_KEYS = {"name", "free_vibration", "bridge", "road", "solver", "vehicles", "search", "effects", "description"}
@@ -216,18 +218,6 @@ def load_scenario(path, overrides: dict | None = None) -> Scenario:
     return scenario_from_dict(raw, base_dir=path.parent, source=path, text=text)
 
 
-def _resolve_bridge(raw_bridge: dict, base_dir: pathlib.Path) -> dict:
-    """Inline bridge keys merged over a bridge file (``file = ...``) for
-    beam/plate bridges; ``modal`` keeps ``file`` (its data file)."""
-    cfg = dict(raw_bridge)
-    if cfg.get("model") == "modal" or "file" not in cfg:
-        return cfg
-    data, _ = read_toml(base_dir / cfg.pop("file"), "bridge.file")
-    data = data.get("bridge", data)
-    data.update(cfg)
-    return data
-
-
 def scenario_from_dict(raw: dict, base_dir=".", source=None, text: str | None = None) -> Scenario:
     """Validate a scenario mapping (as read from TOML)."""
     raw = copy.deepcopy(raw)
@@ -239,7 +229,7 @@ def scenario_from_dict(raw: dict, base_dir=".", source=None, text: str | None = 
     bridge = _table(raw.get("bridge"), "bridge") if "bridge" in raw else None
     if bridge is None:
         raise ScenarioError("the scenario has no [bridge] table")
-    bridge = _resolve_bridge(bridge, base_dir)
+    bridge = merge_bridge_file(bridge, base_dir)
     model = bridge.get("model", "beam")
     if model not in ("beam", "plate", "modal"):
         raise ScenarioError(f"bridge.model = {model!r} must be 'beam', 'plate' or 'modal'")
@@ -335,7 +325,7 @@ def _parse_search(table, text, effect_names) -> SearchSpec:
 
 def dump_scenario(sc: Scenario, path) -> pathlib.Path:
     """Write ``sc.raw`` as TOML with file paths made absolute, so the copy
-    replays from any folder.  Written atomically (temp file + rename)."""
+    replays from any folder.  Written atomically (:func:`vbi_env.io.atomic_write_text`)."""
     import tomli_w
 
     raw = copy.deepcopy(sc.raw)
@@ -349,12 +339,7 @@ def dump_scenario(sc: Scenario, path) -> pathlib.Path:
         t = v.get("type", "")
         if t.endswith(".toml"):
             v["type"] = str((sc.base_dir / t).resolve())
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(tomli_w.dumps(raw), encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return atomic_write_text(path, tomli_w.dumps(raw))
 
 
 def warn_speed(sc: Scenario, vehicle_models) -> None:
@@ -363,3 +348,15 @@ def warn_speed(sc: Scenario, vehicle_models) -> None:
         if spec.speed_mps > model.max_speed_mps * (1 + 1e-9):
             warnings.warn(f"vehicles.{i}: {spec.speed_mps * 3.6:.1f} km/h exceeds the maximum "
                           f"{model.max_speed_mps * 3.6:.0f} km/h of {model.name}", stacklevel=2)
+
+
+def parse_sets(items) -> dict:
+    """``--set`` items ``["a.b=1", ...]`` -> overrides ``{"a.b": 1}`` (values
+    parsed by :func:`parse_value`); an item without ``=`` raises ScenarioError."""
+    out = {}
+    for item in items or ():
+        if "=" not in item:
+            raise ScenarioError(f"--set {item!r} must be KEY=VALUE")
+        key, value = item.split("=", 1)
+        out[key.strip()] = parse_value(value.strip())
+    return out

@@ -8,6 +8,8 @@
   ``gymnasium.vector.VectorEnv`` (B crossings per ``simulate_batch`` call) and
   :class:`~vbi_env.envs.vector.SB3ScenarioSearchVecEnv`, its stable-baselines3
   ``VecEnv`` adapter.
+* :mod:`~vbi_env.envs.rl_search`: the ``ppo`` / ``sac`` drivers of ``vbi search``
+  (they train on these envs, so they live here; the search layer wraps nothing above it).
 
 The environments own episode state and action mapping only; the physics is in
 :mod:`vbi_env.coupling` / :mod:`vbi_env.solver`.  Heavy imports stay lazy.
@@ -19,9 +21,12 @@ __all__ = ["ScenarioSearchEnv", "CrossingEnv", "ScenarioSearchVectorEnv", "SB3Sc
 
 
 def __getattr__(name):
-    if name in ("ScenarioSearchEnv", "SearchSpace", "params_to_scenario"):
-        from . import search
-        return getattr(search, name)
+    if name == "ScenarioSearchEnv":
+        from .search import ScenarioSearchEnv
+        return ScenarioSearchEnv
+    if name in ("SearchSpace", "params_to_scenario"):     # re-exported from the search layer
+        from ..search import space
+        return getattr(space, name)
     if name == "CrossingEnv":
         from .crossing import CrossingEnv
         return CrossingEnv
