@@ -64,8 +64,10 @@ def test_vector_env_equals_single_envs(sc):
     for i, a in enumerate(acts):
         env.reset()
         _, r, _, _, info = env.step(a)
-        assert rew[i] == r
-        assert infos["final_info"][i]["daf_per_effect"] == info["daf_per_effect"]
+        # a member of a batched block (SIMD lanes) and a lone crossing (scalar
+        # kernel) agree to round-off; batch composition never matters (test_solver)
+        assert rew[i] == pytest.approx(r, rel=1e-12)
+        assert infos["final_info"][i]["daf_per_effect"] == pytest.approx(info["daf_per_effect"], rel=1e-12)
     sb3 = SB3ScenarioSearchVecEnv(vector_env=venv)
     sb3.reset()
     sb3.step_async(acts)

@@ -80,8 +80,8 @@ def test_csv_layout_and_values(result, tmp_path):
     with open(path) as fh:
         header = next(csv.reader(fh))
     h, sysm = result.history, result.system
-    E, W = len(sysm.effects), sysm.tables.wheel_xi.size
-    nq, nm = sysm.tables.minv.shape[0], sysm.bridge.n_modes
+    E, W = len(sysm.effects), sysm.n_wheels
+    nq, nm = sysm.layout.n_vehicle_dof, sysm.layout.n_modes
     assert len(header) == 1 + 2 * E + 2 * W + 2 * nq + 2 * nm
     assert header[0] == "time_s"
     assert header[1] == f"effect/{sysm.effects[0].name}/dynamic_" + {"deflection": "m", "moment": "Nm"}.get(

@@ -44,10 +44,10 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-#: LLVM fast-math flags of the kernels: contraction into FMA and reassociation
-#: (vectorised reductions), never the no-NaN / no-inf assumptions (the
-#: divergence check relies on NaN).
-FAST = {"contract", "reassoc", "nsz"}
+#: LLVM fast-math flags of the kernels: none.  Without contraction (FMA) and
+#: reassociation, scalar and SIMD code round identically, so a member's result
+#: is bit-identical whatever its block width and its batch neighbours.
+FAST = False
 
 #: Batch members per block: the SIMD width of the kernels (8 doubles = one
 #: AVX-512 register, two AVX2 registers).  The kernels take the width as a
@@ -75,6 +75,7 @@ def lane_count(lanes, n):
 _LN2 = 0.6931471805599453
 _INV_LN2 = 1.4426950408889634
 _TANH_SATURATION = 20.0     # tanh(20) = 1 - 8.5e-18: 1 to double precision
+_INV = tuple(1.0 / k if k else 0.0 for k in range(15))   # 1/k, multiplications instead of divisions
 
 
 # ------------------------------------------------------------ friction law
@@ -89,19 +90,19 @@ def _expm1_neg(y):
     n = int(y * _INV_LN2 + 0.5)
     r = y - n * _LN2
     # exp(-r) - 1 = -r (1 - r/2 (1 - r/3 (1 - ...)))
-    p = 1.0 - r / 14.0
-    p = 1.0 - r / 13.0 * p
-    p = 1.0 - r / 12.0 * p
-    p = 1.0 - r / 11.0 * p
-    p = 1.0 - r / 10.0 * p
-    p = 1.0 - r / 9.0 * p
-    p = 1.0 - r / 8.0 * p
-    p = 1.0 - r / 7.0 * p
-    p = 1.0 - r / 6.0 * p
-    p = 1.0 - r / 5.0 * p
-    p = 1.0 - r / 4.0 * p
-    p = 1.0 - r / 3.0 * p
-    p = 1.0 - r / 2.0 * p
+    p = 1.0 - r * _INV[14]
+    p = 1.0 - r * _INV[13] * p
+    p = 1.0 - r * _INV[12] * p
+    p = 1.0 - r * _INV[11] * p
+    p = 1.0 - r * _INV[10] * p
+    p = 1.0 - r * _INV[9] * p
+    p = 1.0 - r * _INV[8] * p
+    p = 1.0 - r * _INV[7] * p
+    p = 1.0 - r * _INV[6] * p
+    p = 1.0 - r * _INV[5] * p
+    p = 1.0 - r * _INV[4] * p
+    p = 1.0 - r * _INV[3] * p
+    p = 1.0 - r * 0.5 * p
     q = -r * p
     two = 1.0                               # 2^-n, n in [0, 63]
     two *= 0.5 if (n & 1) else 1.0
@@ -149,6 +150,7 @@ class TimePart(NamedTuple):
     psi: np.ndarray             # (nw, M, W) low-rank residual shapes (0 off the deck)
     cell: np.ndarray            # (nw, W) int: deck-table cell of each wheel
     frac: np.ndarray            # (nw, W) fraction in it
+    line: np.ndarray            # (W,) int, scratch: wheel line per lane
     road_m: np.ndarray          # (nw, W) road height r
     road_rate_mps: np.ndarray   # (nw, W) v r'(x)
     accel_mps2: np.ndarray      # (nv, W) vehicle accelerations
@@ -160,6 +162,9 @@ class StageWork(NamedTuple):
     force_N: np.ndarray         # (nw, W) wheel forces of the last evaluation
     force0_N: np.ndarray        # (nw, W) without the residual deflection
     g: np.ndarray               # (M, W) residual coordinates
+    ures_m: np.ndarray          # (nw, W) residual deflection under each wheel, solved once per step
+    scratch: np.ndarray         # (2, W) lane accumulators
+    wheels_on: np.ndarray       # (nw,) int, wheels on the deck in some lane
     gen: np.ndarray             # (nq, W) generalised vehicle forces
 
 
@@ -170,7 +175,7 @@ def make_time_part(S, lanes):
     nr = S.bridge.psi.shape[2]
     return TimePart(np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nw, lanes)),
                     np.zeros((nw, nm, lanes)), np.zeros((nw, nm, lanes)), np.zeros((nw, nr, lanes)),
-                    np.zeros((nw, lanes), dtype=np.int64), np.zeros((nw, lanes)),
+                    np.zeros((nw, lanes), dtype=np.int64), np.zeros((nw, lanes)), np.zeros(lanes, dtype=np.int64),
                     np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nv, lanes)))
 
 
@@ -179,6 +184,7 @@ def make_stage_work(S, lanes):
     nq = S.vehicle.minv.shape[0]
     nr = S.bridge.psi.shape[2]
     return StageWork(np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nr, lanes)),
+                     np.zeros((nw, lanes)), np.zeros((2, lanes)), np.zeros(nw, dtype=np.int64),
                      np.zeros((max(nq, 1), lanes)))
 
 
@@ -228,8 +234,10 @@ def vehicle_travel(t, members, K, s_out, v_out, a_out):
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=FAST)
-def time_part(t, members, S, K, tp, s_v, v_v, lanes):
-    """Fill ``tp`` (:class:`TimePart`) for the block's members at times ``t``."""
+def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
+    """Fill ``tp`` (:class:`TimePart`) for the block's members at times ``t``;
+    the residual shapes ``psi`` only if ``with_residual`` (times at which the
+    residual loop is solved)."""
     V, Bt, O = S.vehicle, S.bridge, S.options
     nw = V.wheel_xi.shape[0]
     nm = Bt.omega.shape[0]
@@ -245,7 +253,7 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes):
     n_road = road_r.shape[2]
     inv_dx, inv_dr, inv_road = 1.0 / Bt.dx_tab, 1.0 / Bt.dx_res, 1.0 / O.road_dx
     vehicle_travel(t, members, K, s_v, v_v, tp.accel_mps2)
-    line = np.empty(W, dtype=np.int64)
+    line = tp.line
     for w in range(nw):
         veh = V.wheel_vehicle[w]
         xi = V.wheel_xi[w]
@@ -269,7 +277,7 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes):
                 ln = line[l]
                 phi[w, j, l] = on * ((1.0 - f) * phi_t[ln, i, j] + f * phi_t[ln, i + 1, j])
                 dphi[w, j, l] = on * ((1.0 - f) * dphi_t[ln, i, j] + f * dphi_t[ln, i + 1, j])
-        if nr > 0:
+        if nr > 0 and with_residual:
             for l in range(W):
                 g = min(max(x_m[w, l] * inv_dr, 0.0), npsi - 1.0)
                 i = min(int(g), npsi - 2)
@@ -290,8 +298,15 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes):
 
 # ------------------------------------------------------------ wheel forces
 @nb.njit(cache=True, error_model="numpy", fastmath=FAST)
-def wheel_forces(y, S, tp, sw, lanes):
-    """Wheel forces of the block (into ``sw.force_N``) at states ``y`` (n, W)."""
+def wheel_forces(y, S, tp, sw, lanes, solve_residual):
+    """Wheel forces of the block (into ``sw.force_N``) at states ``y`` (n, W).
+
+    ``solve_residual``: solve the residual loop (``n_iter`` fixed-point sweeps
+    of the low-rank flexibility) and keep the residual deflection under each
+    wheel in ``sw.ures_m``; else reuse that deflection (model-spec section 4
+    allows solving the algebraic loop once per step: the fixed-step solver
+    solves it at each step's first stage, the reference at every evaluation).
+    """
     V, Bt, O = S.vehicle, S.bridge, S.options
     nq = V.minv.shape[0]
     nm = Bt.omega.shape[0]
@@ -304,8 +319,8 @@ def wheel_forces(y, S, tp, sw, lanes):
     psi_sign = Bt.psi_sign
     unilateral = O.unilateral
     W = lane_count(lanes, y.shape[1])
-    u = np.empty(W)
-    ud = np.empty(W)
+    u = sw.scratch[0]
+    ud = sw.scratch[1]
     for w in range(nw):
         for l in range(W):
             u[l] = road[w, l]
@@ -330,9 +345,19 @@ def wheel_forces(y, S, tp, sw, lanes):
             F[w, l] = max(f0, 0.0) if unilateral else f0
     if nr == 0:
         return
+    ures = sw.ures_m
+    if not solve_residual:
+        for w in range(nw):
+            for l in range(W):
+                f = F0[w, l] - kt[w] * ures[w, l] * tp.on[w, l]
+                F[w, l] = max(f, 0.0) if unilateral else f
+        return
+    for w in range(nw):
+        for l in range(W):
+            ures[w, l] = 0.0
     # wheels off the deck in every lane carry no residual (psi = 0): skip them
     n_act = 0
-    act = np.empty(nw, dtype=np.int64)
+    act = sw.wheels_on
     for w in range(nw):
         any_on = False
         for l in range(W):
@@ -363,13 +388,14 @@ def wheel_forces(y, S, tp, sw, lanes):
                 for l in range(W):
                     u[l] += psi[w, m, l] * g[m, l]
             for l in range(W):
+                ures[w, l] = u[l]
                 f = F0[w, l] - kt[w] * u[l]
                 F[w, l] = max(f, 0.0) if unilateral else f
 
 
 # ----------------------------------------------------------- right-hand side
 @nb.njit(cache=True, error_model="numpy", fastmath=FAST)
-def rhs(y, dy, S, tp, sw, lanes):
+def rhs(y, dy, S, tp, sw, lanes, solve_residual):
     """State derivative ``dy`` (n, W) of the block at states ``y`` (n, W) and
     the time part ``tp``; leaves the wheel forces in ``sw.force_N``."""
     V, Bt, O = S.vehicle, S.bridge, S.options
@@ -377,7 +403,7 @@ def rhs(y, dy, S, tp, sw, lanes):
     nm = Bt.omega.shape[0]
     nw = V.wheel_xi.shape[0]
     W = lane_count(lanes, y.shape[1])
-    wheel_forces(y, S, tp, sw, lanes)
+    wheel_forces(y, S, tp, sw, lanes, solve_residual)
     F = sw.force_N
     gen = sw.gen
     phi = tp.phi
@@ -392,8 +418,8 @@ def rhs(y, dy, S, tp, sw, lanes):
         gi = gen[i]
         for l in range(W):
             gi[l] = lg * av[l]
-    ext = np.empty(W)
-    rate = np.empty(W)
+    ext = sw.scratch[0]
+    rate = sw.scratch[1]
     for e in range(bs_idx.shape[0]):
         for l in range(W):
             ext[l] = 0.0
@@ -435,7 +461,7 @@ def rhs(y, dy, S, tp, sw, lanes):
             gc = gen[c]
             for l in range(W):
                 dv[l] += mic * gc[l]
-    load = np.empty(W)
+    load = sw.scratch[0]
     for j in range(nm):
         w2 = Bt.omega[j] ** 2
         c2 = 2.0 * Bt.zeta[j] * Bt.omega[j]

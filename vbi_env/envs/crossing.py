@@ -159,11 +159,10 @@ class CrossingEnv(gym.Env):
             ref = np.array([float(sc.search.reference_static.get(n, r)) for n, r in zip(names, ref)])
         self.reference = ref
         self.chosen = np.array([not sc.search.effects or n in sc.search.effects for n in names])
-        self.nm = nominal.tables.omega.size
-        self.nq = nominal.tables.minv.shape[0]
+        self.layout = nominal.layout
         self.E = len(self.effects)
         self.wheel_slices = nominal.wheel_slices
-        self.static_load = nominal.tables.static_load
+        self.static_load = nominal.tables.vehicle.static_load
 
         # the slowest crossing: every vehicle at v_min from its furthest possible start
         entries = np.array([v.entry_time_s for v in sc.vehicles], float)
@@ -177,7 +176,7 @@ class CrossingEnv(gym.Env):
                                 else float(self.v_max.max()) * self.time_limit_s + 10.0)
         s_bound = s_back + self.length_m + float(self.vehicle_length.max()) + self.travel_margin_m
 
-        nv, N, E = self.nv, self.nm, self.E
+        nv, N, E = self.nv, self.layout.n_modes, self.E
         low = np.concatenate([np.full(nv, -s_bound), np.zeros(nv), np.full(2 * N, -STATE_BOUND),
                               np.full(E, -EFFECT_BOUND), np.zeros(2 * nv), [0.0]])
         high = np.concatenate([np.full(nv, s_bound), np.full(nv, float(self.v_max.max())),
@@ -214,13 +213,13 @@ class CrossingEnv(gym.Env):
 
         s, v = travel_at(self.system.kin, self.t)
         y = self.y[0]
-        nq, N = self.nq, self.nm
+        lay = self.layout
         F = self.monitor.last_force[0]
         ratio = F / np.where(self.static_load > 0, self.static_load, 1.0)
         fmin = [ratio[sl].min() if sl.stop > sl.start else 1.0 for sl in self.wheel_slices]
         fmax = [ratio[sl].max() if sl.stop > sl.start else 1.0 for sl in self.wheel_slices]
         eff = self.monitor.last_dyn[0, :self.E] / np.where(np.abs(self.reference) > 0, np.abs(self.reference), 1.0)
-        obs = np.concatenate([s[0], v[0], y[nq:nq + N], y[2 * nq + N:], eff, fmin, fmax, [self.t[0] - self.t0]])
+        obs = np.concatenate([s[0], v[0], y[lay.bridge_q], y[lay.bridge_v], eff, fmin, fmax, [self.t[0] - self.t0]])
         obs = np.nan_to_num(obs, nan=0.0)
         return np.clip(obs, self.observation_space.low, self.observation_space.high).astype(np.float32)
 
@@ -242,14 +241,14 @@ class CrossingEnv(gym.Env):
         self.steps_done = 0
         self.final_steps = None            # total steps once every vehicle has left
         self.leave_time = np.full(self.nv, np.nan)
-        self.monitor = Monitor.empty(1, self.E, self.system.tables.wheel_xi.size)
+        self.monitor = Monitor.empty(1, self.E, self.system.n_wheels)
         self.episode += 1
         self.history = None
         if self.record_path is not None:
             from ..solver.fixed_step import History
 
             capacity = int(math.ceil(self.time_limit_s / self.dt_s)) + 2
-            self.history = History.empty(1, capacity, self.system.n_state, self.system.tables.wheel_xi.size, self.E)
+            self.history = History.empty(1, capacity, self.system.n_state, self.system.n_wheels, self.E)
         self.prev_objective = 0.0
         self.done = False
         return self._obs(), self._info(np.zeros(self.nv), 0.0, None, None, np.full(self.E, np.nan), False)
@@ -272,12 +271,12 @@ class CrossingEnv(gym.Env):
         for i in range(self.nv):
             s_leave = self.length_m + self.vehicle_length[i]
             if np.isnan(self.leave_time[i]) and s[0, i] >= s_leave:
-                s0, v0, a = kin.s0[0, i], kin.v0[0, i], kin.acc[0, i]
+                s0, v0, a = kin.seg_s[0, i, 0], kin.seg_v[0, i, 0], kin.seg_a[0, i, 0]
                 if abs(a) < 1e-12:
                     tau = (s_leave - s0) / v0
                 else:
                     tau = (-v0 + math.sqrt(max(v0 * v0 + 2.0 * a * (s_leave - s0), 0.0))) / a
-                self.leave_time[i] = kin.t_ref[0] + tau
+                self.leave_time[i] = kin.seg_t[0, i, 0] + tau
         if self.final_steps is None and np.all(np.isfinite(self.leave_time)):
             t_end = float(self.leave_time.max()) + self.scenario.free_vibration_s
             self.final_steps = max(int(math.ceil((t_end - self.t0) / self.dt_s - 1e-9)), self.steps_done)

@@ -98,9 +98,7 @@ def deflection_field(result, rows, xg, yg, residual: bool = True) -> np.ndarray:
     correction) the residual flexibility times the wheel forces on the deck."""
     system, hist = result.system, result.history
     bridge = system.bridge
-    nq = system.tables.minv.shape[0]
-    nm = bridge.n_modes
-    q = hist["state"][rows, nq:nq + nm]                          # (F, N)
+    q = hist["state"][rows, system.layout.bridge_q]                          # (F, N)
     phi = bridge.mode_shapes(xg, yg)                             # (P, N)
     u = q @ phi.T
     if residual and bridge.quasi_static_correction:
@@ -306,7 +304,7 @@ def wheel_contacts(result, frames: Frames, deck: Deck) -> Contacts:
     x = hist["wheel_x_m"][frames.rows]                                              # (F, W)
     y = np.broadcast_to(wheel_lateral(result), x.shape)
     uw = _bilinear(deck.u.reshape(frames.count, *deck.grid_shape), L, W, x, y) * ((x >= 0.0) & (x <= L))
-    max_load = float(np.max(np.abs(system.tables.static_load))) or 1.0
+    max_load = float(np.max(np.abs(system.tables.vehicle.static_load))) or 1.0
     return Contacts(x, y, -deck.scale * uw, hist["wheel_force_N"][frames.rows],
                     2.0 / max_load)                                                 # 2 m per largest static load
 
@@ -380,11 +378,11 @@ def log_bridge_series(rec, result, frames: Frames) -> None:
     import rerun as rr
 
     system, hist = result.system, result.history
-    nq = system.tables.minv.shape[0]
+    bridge_q = system.layout.bridge_q.start
     everywhere = frames.index(frames.time_s)
     for j in range(system.bridge.n_modes):
         rec.send_columns(f"bridge/modal/q{j + 1}", indexes=everywhere,
-                         columns=rr.Scalars.columns(scalars=hist["state"][:, nq + j]))
+                         columns=rr.Scalars.columns(scalars=hist["state"][:, bridge_q + j]))
     for i, eff in enumerate(system.effects):
         name = entity_name(eff.name).replace("/", "_")
         rec.send_columns(f"effects/{name}/dynamic", indexes=everywhere,

@@ -42,18 +42,18 @@ def columns(result):
         for eff in system.effects:
             names.append(f"effect/{eff.name}/{part}_{_UNIT.get(eff.kind, 'SI')}")
         cols.append(hist[key][:, :E])
-    wheel = [f"wheel/{system.tables.wheel_vehicle[w]}/{n.split('/', 1)[1]}"
+    wheel = [f"wheel/{system.tables.vehicle.wheel_vehicle[w]}/{n.split('/', 1)[1]}"
              for w, n in enumerate(system.wheel_names)]
     names += [f"{w}/force_N" for w in wheel] + [f"{w}/x_m" for w in wheel]
     cols += [hist["wheel_force_N"], hist["wheel_x_m"]]
-    nq = system.tables.minv.shape[0]
-    nm = system.bridge.n_modes
+    lay = system.layout
+    nm = lay.n_modes
     dof = [f"vehicle/{v}/{d}" for v, veh in enumerate(system.vehicles) for d in veh.dof_names]
     names += [f"{d}/q" for d in dof] + [f"{d}/qdot" for d in dof]
     state = hist["state"]
-    cols += [state[:, :nq], state[:, nq + nm:2 * nq + nm]]
+    cols += [state[:, lay.vehicle_q], state[:, lay.vehicle_v]]
     names += [f"modal/q{j + 1}" for j in range(nm)] + [f"modal/qdot{j + 1}" for j in range(nm)]
-    cols += [state[:, nq:nq + nm], state[:, 2 * nq + nm:2 * nq + 2 * nm]]
+    cols += [state[:, lay.bridge_q], state[:, lay.bridge_v]]
     data = np.concatenate([np.asarray(c, float).reshape(len(hist["time_s"]), -1) for c in cols], axis=1)
     assert data.shape[1] == len(names)
     return names, data

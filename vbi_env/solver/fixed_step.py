@@ -158,22 +158,23 @@ def _block_work(S, n, n_effects, W):
 @nb.njit(cache=True, error_model="numpy")
 def rk4_step(y, dt, S, tp0, tph, tp1, sw, k1, k2, k3, k4, ytmp, active, lanes):
     """One classical RK4 step of the block in place (lanes with ``active`` False
-    keep their state).  ``k1`` must already hold ``rhs`` at (t, y) with ``tp0``."""
+    keep their state).  ``k1`` must already hold ``rhs`` at (t, y) with ``tp0``,
+    the residual loop solved there; stages 2-4 reuse its residual deflection."""
     n = y.shape[0]
     W = len(lanes)
     h2 = 0.5 * dt
     for i in range(n):
         for l in range(W):
             ytmp[i, l] = y[i, l] + h2 * k1[i, l]
-    rhs(ytmp, k2, S, tph, sw, lanes)
+    rhs(ytmp, k2, S, tph, sw, lanes, False)
     for i in range(n):
         for l in range(W):
             ytmp[i, l] = y[i, l] + h2 * k2[i, l]
-    rhs(ytmp, k3, S, tph, sw, lanes)
+    rhs(ytmp, k3, S, tph, sw, lanes, False)
     for i in range(n):
         for l in range(W):
             ytmp[i, l] = y[i, l] + dt * k3[i, l]
-    rhs(ytmp, k4, S, tp1, sw, lanes)
+    rhs(ytmp, k4, S, tp1, sw, lanes, False)
     h6 = dt / 6.0
     for i in range(n):
         for l in range(W):
@@ -263,17 +264,17 @@ def _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
         return
     active = np.zeros(W, dtype=np.bool_)
     tp0, tph, tp1 = wk.tp0, wk.tph, wk.tp1
-    time_part(tl, members, S, K, tp0, wk.s_v, wk.v_v, lanes)
+    time_part(tl, members, S, K, tp0, wk.s_v, wk.v_v, lanes, True)
     done = np.zeros(W, dtype=np.int64)
     for step in range(steps):
         for l in range(W):
             active[l] = step < todo[l]
             th[l] = tl[l] + 0.5 * dt
             t1[l] = tl[l] + dt
-        rhs(yb, wk.k1, S, tp0, wk.sw, lanes)
+        rhs(yb, wk.k1, S, tp0, wk.sw, lanes, True)
         _observe(tl, yb, members, active, S, K, tp0, wk.sw.force_N, wk.dyn, wk.st, mon, hist, record, lanes)
-        time_part(th, members, S, K, tph, wk.s_v, wk.v_v, lanes)
-        time_part(t1, members, S, K, tp1, wk.s_v, wk.v_v, lanes)
+        time_part(th, members, S, K, tph, wk.s_v, wk.v_v, lanes, False)
+        time_part(t1, members, S, K, tp1, wk.s_v, wk.v_v, lanes, True)
         rk4_step(yb, dt, S, tp0, tph, tp1, wk.sw, wk.k1, wk.k2, wk.k3, wk.k4, wk.ytmp, active, lanes)
         for l in range(W):
             if active[l]:
@@ -290,8 +291,8 @@ def _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
         tp0, tp1 = tp1, tp0
     if observe_end:
         # lanes that stopped early keep their time: their tp0 is stale
-        time_part(tl, members, S, K, tp0, wk.s_v, wk.v_v, lanes)
-        rhs(yb, wk.k1, S, tp0, wk.sw, lanes)
+        time_part(tl, members, S, K, tp0, wk.s_v, wk.v_v, lanes, True)
+        rhs(yb, wk.k1, S, tp0, wk.sw, lanes, True)
         _observe(tl, yb, members, live, S, K, tp0, wk.sw.force_N, wk.dyn, wk.st, mon, hist, record, lanes)
     for l in range(W):
         if b0 + l < B:

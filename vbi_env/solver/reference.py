@@ -27,9 +27,9 @@ def _rhs_one(t, y, member, S, K):
     tp = make_time_part_jit(S, 1)
     sw = make_stage_work_jit(S, 1)
     nv = S.vehicle.n_vehicles
-    time_part(np.full(1, t), members, S, K, tp, np.empty((nv, 1)), np.empty((nv, 1)), ONE)
+    time_part(np.full(1, t), members, S, K, tp, np.empty((nv, 1)), np.empty((nv, 1)), ONE, True)
     dy = np.empty((y.shape[0], 1))
-    rhs(np.ascontiguousarray(y.reshape(-1, 1)), dy, S, tp, sw, ONE)
+    rhs(np.ascontiguousarray(y.reshape(-1, 1)), dy, S, tp, sw, ONE, True)
     return dy[:, 0].copy()
 
 
@@ -47,9 +47,9 @@ def _observe_samples(ts, ys, member, S, K, dmax, dmin, smax, smin, fext, lift):
     s_v = np.empty((nv, 1))
     v_v = np.empty((nv, 1))
     for k in range(ts.shape[0]):
-        time_part(np.full(1, ts[k]), members, S, K, tp, s_v, v_v, ONE)
+        time_part(np.full(1, ts[k]), members, S, K, tp, s_v, v_v, ONE, True)
         y = np.ascontiguousarray(ys[k].reshape(-1, 1))
-        rhs(y, dy, S, tp, sw, ONE)
+        rhs(y, dy, S, tp, sw, ONE, True)
         effect_values(y, members, S, K, tp, sw.force_N, dyn, st, ONE)
         for e in range(ne):
             dmax[e] = max(dmax[e], dyn[e, 0])
