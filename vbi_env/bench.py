@@ -27,11 +27,15 @@ import time
 
 import numpy as np
 
-TARGETS = {"crossings_per_s": 1000.0, "single_crossing_s": 0.020, "speedup_vs_reference": 100.0,
-           "daf_rel_diff_vs_reference": 0.005}
+TARGETS = {"crossings_per_s": 100.0, "single_crossing_s": 0.060, "speedup_vs_reference": 100.0,
+           "daf_rel_diff_vs_reference": 0.005, "batch64_member_cost_ratio": 4.0,
+           "beam_cold_crossing_s": 0.080, "beam_crossings_per_s": 300.0}
+"""Issue targets on 2 cores (plate bench unless named beam)."""
 DEFAULT_SCENARIO = "scenarios/asvej_bench.toml"
+BEAM_SCENARIO = "scenarios/asvej_beam_scania_goldhofer.toml"
 BATCH_SIZES = (1, 16, 64, 256)
 QUICK_BATCH_SIZES = (1, 4)
+PEAK_MATMUL_N = 1536            # dense matmul timed for the machine's peak GFLOP/s
 
 
 def default_scenario_path() -> pathlib.Path:
@@ -87,16 +91,153 @@ def _dafs(results_effects) -> np.ndarray:
     return np.array([np.nan if e["daf"] is None else e["daf"] for e in results_effects], float)
 
 
+def _single(sc, bridge, repeats: int) -> dict:
+    """Best-of-``repeats`` single crossing (bridge prebuilt) and its parts."""
+    from .simulation import assemble, collect_results, run_system
+
+    best = None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        system = assemble([sc], bridge=bridge)
+        t1 = time.perf_counter()
+        monitor, _ = run_system(system)
+        t2 = time.perf_counter()
+        res = collect_results([sc], system, monitor, t2 - t0, None)[0]
+        t3 = time.perf_counter()
+        if best is None or t3 - t0 < best["single_crossing_s"]:
+            best = {"single_crossing_s": t3 - t0, "system": system, "result": res,
+                    "breakdown": {"assemble_s": t1 - t0, "integrate_s": t2 - t1, "results_s": t3 - t2}}
+    best["integrate_us_per_step"] = best["breakdown"]["integrate_s"] / int(best["system"].n_steps[0]) * 1e6
+    return best
+
+
+def _batched(sc, sizes, flops_per_step: float, quiet: bool) -> list:
+    """Throughput of :func:`vbi_env.simulate_batch` per batch size, with the
+    cost per member-step (ns) and the GFLOP/s it implies."""
+    from .simulation import simulate_batch
+
+    rows = []
+    bridges: dict = {}
+    simulate_batch([sc], bridges=bridges)            # prime the bridge cache of simulate_batch
+    for n in sizes:
+        members = batch_members(sc, n, seed=n)
+        t0 = time.perf_counter()
+        out = simulate_batch(members, bridges=bridges)
+        wall = time.perf_counter() - t0
+        steps = int(sum(r.n_steps for r in out))
+        rows.append({"batch_size": n, "wall_s": wall, "crossings_per_s": n / wall,
+                     "ns_per_member_step": wall / steps * 1e9, "us_per_member_step": wall / steps * 1e6,
+                     "gflops": flops_per_step * steps / wall / 1e9})
+        _log(f"bench: batch {n:4d}: {wall:7.2f} s, {n / wall:8.1f} crossings/s, "
+             f"{wall / steps * 1e9:8.0f} ns/member-step", quiet)
+    return rows
+
+
+def _scaling(rows) -> float | None:
+    """Per-member cost of batch 1 over that of batch 64 (or the largest batch)."""
+    one = [r for r in rows if r["batch_size"] == 1]
+    big = [r for r in rows if r["batch_size"] == 64] or [max(rows, key=lambda r: r["batch_size"])]
+    if not one or big[0]["batch_size"] == 1:
+        return None
+    return one[0]["ns_per_member_step"] / big[0]["ns_per_member_step"]
+
+
+def measure_peak_gflops(n: int = PEAK_MATMUL_N, repeats: int = 3) -> float:
+    """The machine's dense double-precision peak, measured: best GFLOP/s of an
+    ``n x n`` matmul (numpy's BLAS on every core)."""
+    rng = np.random.default_rng(0)
+    a, b = rng.random((n, n)), rng.random((n, n))
+    a @ b
+    best = min(_timed(lambda: a @ b) for _ in range(repeats))
+    return 2.0 * n**3 / best / 1e9
+
+
+def _timed(f) -> float:
+    t0 = time.perf_counter()
+    f()
+    return time.perf_counter() - t0
+
+
+def _reference(system, fast_daf, single_s, rtol: float, reference_steps, quiet: bool) -> dict:
+    """The tight-tolerance solve_ivp reference of member 0 and its DAF agreement
+    (over the first ``reference_steps`` steps when given)."""
+    import dataclasses
+
+    from .effects.daf import daf, signed_extremes
+    from .simulation import run_system
+    from .solver.reference import integrate_reference
+
+    n_steps = int(system.n_steps[0])
+    ref_system, fast_s = system, single_s
+    if reference_steps and reference_steps < n_steps:
+        ref_system = dataclasses.replace(system, n_steps=np.minimum(system.n_steps, int(reference_steps)))
+        t0 = time.perf_counter()
+        m_fast, _ = run_system(ref_system)
+        fast_s = time.perf_counter() - t0
+        st, dy = signed_extremes(m_fast.dyn_max, m_fast.dyn_min, m_fast.st_max, m_fast.st_min)
+        fast_daf = daf(st, dy)[0]
+    t0 = time.perf_counter()
+    mon = integrate_reference(ref_system, 0, rtol=rtol, atol=rtol * 1e-3)
+    ref_s = time.perf_counter() - t0
+    st, dy = signed_extremes(mon.dyn_max, mon.dyn_min, mon.st_max, mon.st_min)
+    ref_daf = daf(st, dy)[0]
+    ok = np.isfinite(ref_daf) & np.isfinite(fast_daf)
+    diff = float(np.max(np.abs(fast_daf[ok] / ref_daf[ok] - 1.0))) if ok.any() else None
+    nfev = getattr(mon, "reference_nfev", None)
+    _log(f"bench: solve_ivp reference (rtol {rtol:g}, {int(ref_system.n_steps[0])} steps) {ref_s:.2f} s, "
+         f"{nfev} evaluations; max |DAF/DAF_ref - 1| = {'-' if diff is None else format(diff, '.2e')}", quiet)
+    return {"reference_s": ref_s, "reference_nfev": nfev, "speedup_vs_reference": ref_s / fast_s,
+            "reference_steps": int(ref_system.n_steps[0]), "daf_rel_diff_vs_reference": diff}
+
+
+def _beam_case(path, sizes, quiet: bool) -> dict:
+    """The two-truck two-span beam: a cold crossing (numba warm, bridge built
+    from scratch in a fresh cache folder) and batched throughput."""
+    import tempfile
+
+    from .bridge import build_bridge
+    from .coupling.kernels import flops_per_member_step
+    from .scenario import load_scenario
+    from .simulation import assemble, simulate
+
+    sc = load_scenario(path)
+    simulate(sc, record_history=False)                       # numba warm for this case
+    old = os.environ.get("VBI_CACHE_DIR")
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["VBI_CACHE_DIR"] = tmp                    # a cold disk cache
+        try:
+            t0 = time.perf_counter()
+            simulate(sc, record_history=False, bridge=build_bridge(sc.bridge, sc.base_dir))
+            cold = time.perf_counter() - t0
+        finally:
+            if old is None:
+                os.environ.pop("VBI_CACHE_DIR", None)
+            else:
+                os.environ["VBI_CACHE_DIR"] = old
+    _log(f"bench: beam two-truck crossing, cold (bridge not cached): {cold * 1e3:.1f} ms", quiet)
+    flops = flops_per_member_step(assemble([sc]).tables)
+    rows = _batched(sc, sizes, flops, quiet)
+    best = max(rows, key=lambda r: r["crossings_per_s"])
+    return {"scenario": str(path), "cold_crossing_s": cold, "batch": rows, "crossings_per_s": best["crossings_per_s"],
+            "flops_per_member_step": flops, "batch64_member_cost_ratio": _scaling(rows)}
+
+
 def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False, batch_sizes=None,
               repeats: int | None = None, reference: bool = True, rtol: float | None = None,
               workers: int | None = None, quiet: bool = False, overrides: dict | None = None,
-              reference_steps: int | None = None) -> dict:
-    """Run the benchmark; returns the ``vbi bench --json`` dict."""
+              reference_steps: int | None = None, beam: bool = True) -> dict:
+    """Run the benchmark; returns the ``vbi bench --json`` dict.
+
+    Phases: build and warm up, single crossing, batched throughput (cost per
+    member-step, GFLOP/s against the measured matmul peak), optional worker
+    processes, the solve_ivp reference, the beam two-truck case.
+    """
     import numba
 
     from .bridge import build_bridge
+    from .coupling.kernels import flops_per_member_step
     from .scenario import load_scenario
-    from .simulation import assemble, collect_results, run_system, simulate, simulate_batch
+    from .simulation import simulate
 
     path = pathlib.Path(scenario) if scenario else default_scenario_path()
     overrides = dict(overrides or {})
@@ -121,152 +262,121 @@ def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False,
     _log(f"bench: {sc.name}: {warm.n_steps} steps of {sc.dt_s * 1e3:g} ms ({warm.sim_time_s:.2f} s simulated), "
          f"bridge built in {bridge_s:.2f} s, warm-up {warmup_s:.2f} s", quiet)
 
-    # ---- one crossing: end to end, and its parts
-    single, parts = [], []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        system = assemble([sc], bridge=bridge)
-        t1 = time.perf_counter()
-        monitor, _ = run_system(system)
-        t2 = time.perf_counter()
-        res = collect_results([sc], system, monitor, t2 - t0, None)[0]
-        t3 = time.perf_counter()
-        single.append(t3 - t0)
-        parts.append((t1 - t0, t2 - t1, t3 - t2))
-    best = int(np.argmin(single))
-    single_s = single[best]
-    n_steps = int(system.n_steps[0])
-    breakdown = {"assemble_s": parts[best][0], "integrate_s": parts[best][1], "results_s": parts[best][2]}
-    us_step = parts[best][1] / n_steps * 1e6
+    one = _single(sc, bridge, repeats)
+    system, res, breakdown = one["system"], one["result"], one["breakdown"]
+    single_s, n_steps = one["single_crossing_s"], int(system.n_steps[0])
     _log(f"bench: single crossing {single_s * 1e3:.1f} ms (assemble {breakdown['assemble_s'] * 1e3:.1f}, "
-         f"integrate {breakdown['integrate_s'] * 1e3:.1f} = {us_step:.1f} us/step, "
+         f"integrate {breakdown['integrate_s'] * 1e3:.1f} = {one['integrate_us_per_step']:.1f} us/step, "
          f"results {breakdown['results_s'] * 1e3:.1f})", quiet)
-    fast_daf = _dafs(res.effects)
-
-    # ---- batched throughput
-    batch = []
-    bridges = {}
-    simulate_batch([sc], bridges=bridges)            # prime the bridge cache of simulate_batch
-    for n in sizes:
-        members = batch_members(sc, n, seed=n)
-        t0 = time.perf_counter()
-        out = simulate_batch(members, bridges=bridges)
-        wall = time.perf_counter() - t0
-        steps = int(sum(r.n_steps for r in out))
-        batch.append({"batch_size": n, "wall_s": wall, "crossings_per_s": n / wall,
-                      "us_per_member_step": wall / steps * 1e6})
-        _log(f"bench: batch {n:4d}: {wall:7.2f} s, {n / wall:8.1f} crossings/s", quiet)
+    flops = flops_per_member_step(system.tables)
+    batch = _batched(sc, sizes, flops, quiet)
     best_batch = max(batch, key=lambda r: r["crossings_per_s"])
+    peak = measure_peak_gflops(512 if quick else PEAK_MATMUL_N)
+    _log(f"bench: {flops:.0f} flops per member-step; best {best_batch['gflops']:.2f} GFLOP/s of a measured "
+         f"{peak:.1f} GFLOP/s matmul peak ({best_batch['gflops'] / peak:.1%})", quiet)
 
-    # ---- local worker processes (optional)
-    process = None
-    if workers and int(workers) > 1:
-        from .executors import ProcessExecutor
-
-        n = max(sizes)
-        members = batch_members(sc, n, seed=n)
-        with ProcessExecutor(workers=int(workers)) as ex:
-            ex.map(members[: int(workers)])                       # start the workers, warm them up
-            t0 = time.perf_counter()
-            ex.map(members)
-            wall = time.perf_counter() - t0
-        process = {"workers": int(workers), "batch_size": n, "wall_s": wall, "crossings_per_s": n / wall}
-        _log(f"bench: {workers} worker processes, {n} crossings: {wall:.2f} s, {n / wall:.1f} crossings/s", quiet)
-
-    # ---- tight-tolerance reference
-    ref_s = None
-    daf_diff = None
-    ref_nfev = None
-    if reference:
-        from .effects.daf import daf, signed_extremes
-        from .solver.reference import integrate_reference
-
-        import dataclasses
-
-        ref_system = system
-        fast_s = single_s
-        if reference_steps and reference_steps < n_steps:
-            ref_system = dataclasses.replace(system, n_steps=np.minimum(system.n_steps, int(reference_steps)))
-            t0 = time.perf_counter()
-            m_fast, _ = run_system(ref_system)
-            fast_s = time.perf_counter() - t0
-            st, dy = signed_extremes(m_fast.dyn_max, m_fast.dyn_min, m_fast.st_max, m_fast.st_min)
-            fast_daf = daf(st, dy)[0]
-        t0 = time.perf_counter()
-        mon = integrate_reference(ref_system, 0, rtol=rtol, atol=rtol * 1e-3)
-        ref_s = time.perf_counter() - t0
-        ref_nfev = getattr(mon, "reference_nfev", None)
-        st, dy = signed_extremes(mon.dyn_max, mon.dyn_min, mon.st_max, mon.st_min)
-        ref_daf = daf(st, dy)[0]
-        ok = np.isfinite(ref_daf) & np.isfinite(fast_daf)
-        daf_diff = float(np.max(np.abs(fast_daf[ok] / ref_daf[ok] - 1.0))) if ok.any() else None
-        _log(f"bench: solve_ivp reference (rtol {rtol:g}, {int(ref_system.n_steps[0])} steps) {ref_s:.2f} s, "
-             f"{ref_nfev} evaluations; max |DAF/DAF_ref - 1| = "
-             f"{'-' if daf_diff is None else format(daf_diff, '.2e')}", quiet)
+    process = _processes(sc, max(sizes), workers, quiet) if workers and int(workers) > 1 else None
+    ref = (_reference(system, _dafs(res.effects), single_s, rtol, reference_steps, quiet) if reference
+           else {"reference_s": None, "reference_nfev": None, "speedup_vs_reference": None, "reference_steps": None,
+                 "daf_rel_diff_vs_reference": None})
+    beam_case = None
+    if beam and not quick:
+        beam_path = pathlib.Path(BEAM_SCENARIO)
+        if not beam_path.exists():
+            beam_path = pathlib.Path(__file__).resolve().parents[1] / BEAM_SCENARIO
+        beam_case = _beam_case(beam_path, sizes, quiet)
 
     out = {
-        "scenario": str(path),
-        "scenario_name": sc.name,
-        "quick": bool(quick),
-        "n_steps": n_steps,
-        "sim_time_s": float(n_steps * sc.dt_s),
-        "n_wheels": system.n_wheels,
-        "n_vehicle_dofs": system.layout.n_vehicle_dof,
-        "n_modes": system.layout.n_modes,
-        "crossings_per_s": best_batch["crossings_per_s"],
-        "crossings_per_s_batch_size": best_batch["batch_size"],
-        "single_crossing_s": single_s,
-        "single_breakdown_s": breakdown,
-        "integrate_us_per_step": us_step,
-        "batch": batch,
-        "process": process,
-        "reference_s": ref_s,
-        "reference_rtol": rtol if reference else None,
-        "reference_nfev": ref_nfev,
-        "reference_steps": int(min(reference_steps or n_steps, n_steps)) if reference else None,
-        "speedup_vs_reference": (ref_s / fast_s) if ref_s else None,
+        "scenario": str(path), "scenario_name": sc.name, "quick": bool(quick),
+        "n_steps": n_steps, "sim_time_s": float(n_steps * sc.dt_s),
+        "n_wheels": system.n_wheels, "n_vehicle_dofs": system.layout.n_vehicle_dof,
+        "n_modes": system.layout.n_modes, "residual_rank": int(system.tables.bridge.psi.shape[2]),
+        "crossings_per_s": best_batch["crossings_per_s"], "crossings_per_s_batch_size": best_batch["batch_size"],
+        "single_crossing_s": single_s, "single_breakdown_s": breakdown,
+        "integrate_us_per_step": one["integrate_us_per_step"], "batch": batch,
+        "batch64_member_cost_ratio": _scaling(batch),
+        "flops_per_member_step": flops, "gflops_best": best_batch["gflops"], "peak_gflops_matmul": peak,
+        "process": process, "reference_rtol": rtol if reference else None, **ref,
         "speedup_vs_reference_integration_only": (
-            ref_s / (breakdown["integrate_s"] * min(reference_steps or n_steps, n_steps) / n_steps)) if ref_s else None,
-        "daf_rel_diff_vs_reference": daf_diff,
-        "daf_max": res.daf_max,
-        "bridge_build_s": bridge_s,
-        "warmup_s": warmup_s,
-        "numba_threads": int(numba.get_num_threads()),
-        "cpu_count": os.cpu_count(),
-        "targets": TARGETS,
-        "total_wall_s": time.perf_counter() - t_all,
+            ref["reference_s"] / (breakdown["integrate_s"] * ref["reference_steps"] / n_steps))
+        if ref["reference_s"] else None,
+        "daf_max": res.daf_max, "bridge_build_s": bridge_s, "warmup_s": warmup_s, "beam": beam_case,
+        "numba_threads": int(numba.get_num_threads()), "cpu_count": os.cpu_count(),
+        "targets": TARGETS, "total_wall_s": time.perf_counter() - t_all,
     }
-    out["targets_met"] = {
-        "crossings_per_s": out["crossings_per_s"] >= TARGETS["crossings_per_s"],
-        "single_crossing_s": single_s <= TARGETS["single_crossing_s"],
-        "speedup_vs_reference": bool(out["speedup_vs_reference"] and
-                                     out["speedup_vs_reference"] >= TARGETS["speedup_vs_reference"]),
-        "daf_rel_diff_vs_reference": bool(daf_diff is not None and daf_diff <= TARGETS["daf_rel_diff_vs_reference"]),
-    }
+    out["targets_met"] = _targets_met(out)
     return out
+
+
+def _processes(sc, n: int, workers: int, quiet: bool) -> dict:
+    """Throughput of ``workers`` local worker processes on ``n`` crossings."""
+    from .executors import ProcessExecutor
+
+    members = batch_members(sc, n, seed=n)
+    with ProcessExecutor(workers=int(workers)) as ex:
+        ex.map(members[: int(workers)])                       # start the workers, warm them up
+        t0 = time.perf_counter()
+        ex.map(members)
+        wall = time.perf_counter() - t0
+    _log(f"bench: {workers} worker processes, {n} crossings: {wall:.2f} s, {n / wall:.1f} crossings/s", quiet)
+    return {"workers": int(workers), "batch_size": n, "wall_s": wall, "crossings_per_s": n / wall}
+
+
+def _targets_met(out: dict) -> dict:
+    def at_least(value, key):
+        return bool(value is not None and value >= TARGETS[key])
+
+    def at_most(value, key):
+        return bool(value is not None and value <= TARGETS[key])
+
+    beam = out.get("beam") or {}
+    return {
+        "crossings_per_s": at_least(out["crossings_per_s"], "crossings_per_s"),
+        "single_crossing_s": at_most(out["single_crossing_s"], "single_crossing_s"),
+        "speedup_vs_reference": at_least(out["speedup_vs_reference"], "speedup_vs_reference"),
+        "daf_rel_diff_vs_reference": at_most(out["daf_rel_diff_vs_reference"], "daf_rel_diff_vs_reference"),
+        "batch64_member_cost_ratio": at_least(out["batch64_member_cost_ratio"], "batch64_member_cost_ratio"),
+        "beam_cold_crossing_s": at_most(beam.get("cold_crossing_s"), "beam_cold_crossing_s"),
+        "beam_crossings_per_s": at_least(beam.get("crossings_per_s"), "beam_crossings_per_s"),
+    }
 
 
 def print_bench(out: dict, file=sys.stdout) -> None:
     met = out["targets_met"]
+    T = TARGETS
     flag = lambda k: "ok" if met[k] else "short"  # noqa: E731
     print(f"benchmark {out['scenario_name']} ({out['n_steps']} steps, {out['n_wheels']} wheels, "
-          f"{out['n_vehicle_dofs']} vehicle DOFs, {out['n_modes']} modes)", file=file)
+          f"{out['n_vehicle_dofs']} vehicle DOFs, {out['n_modes']} modes, residual rank {out['residual_rank']})",
+          file=file)
     b = out["single_breakdown_s"]
-    print(f"  single crossing      {out['single_crossing_s'] * 1e3:9.1f} ms   (target <= 20 ms: {flag('single_crossing_s')}); "
-          f"assemble {b['assemble_s'] * 1e3:.1f} ms, integrate {b['integrate_s'] * 1e3:.1f} ms "
-          f"({out['integrate_us_per_step']:.1f} us/step), results {b['results_s'] * 1e3:.1f} ms", file=file)
+    print(f"  single crossing      {out['single_crossing_s'] * 1e3:9.1f} ms   (target <= {T['single_crossing_s'] * 1e3:g} ms: "
+          f"{flag('single_crossing_s')}); assemble {b['assemble_s'] * 1e3:.1f} ms, integrate "
+          f"{b['integrate_s'] * 1e3:.1f} ms ({out['integrate_us_per_step']:.1f} us/step), "
+          f"results {b['results_s'] * 1e3:.1f} ms", file=file)
     for r in out["batch"]:
-        print(f"  batch {r['batch_size']:4d}           {r['crossings_per_s']:9.1f} crossings/s ({r['wall_s']:.2f} s)",
-              file=file)
-    print(f"  best throughput      {out['crossings_per_s']:9.1f} crossings/s (target >= 1000: "
+        print(f"  batch {r['batch_size']:4d}           {r['crossings_per_s']:9.1f} crossings/s ({r['wall_s']:.2f} s, "
+              f"{r['ns_per_member_step']:.0f} ns/member-step, {r['gflops']:.2f} GFLOP/s)", file=file)
+    print(f"  best throughput      {out['crossings_per_s']:9.1f} crossings/s (target >= {T['crossings_per_s']:g}: "
           f"{flag('crossings_per_s')})", file=file)
+    if out["batch64_member_cost_ratio"] is not None:
+        print(f"  batch scaling        {out['batch64_member_cost_ratio']:9.2f} x cheaper per member than batch 1 "
+              f"(target >= {T['batch64_member_cost_ratio']:g}: {flag('batch64_member_cost_ratio')})", file=file)
+    print(f"  formulation          {out['flops_per_member_step']:9.0f} flops per member-step; "
+          f"{out['gflops_best']:.2f} GFLOP/s = {out['gflops_best'] / out['peak_gflops_matmul']:.1%} of the "
+          f"measured matmul peak {out['peak_gflops_matmul']:.1f} GFLOP/s", file=file)
     if out.get("process"):
         p = out["process"]
         print(f"  {p['workers']} processes          {p['crossings_per_s']:9.1f} crossings/s", file=file)
     if out["reference_s"] is not None:
         print(f"  solve_ivp reference  {out['reference_s']:9.2f} s    speedup {out['speedup_vs_reference']:.1f}x "
-              f"(target >= 100x: {flag('speedup_vs_reference')})", file=file)
+              f"(target >= {T['speedup_vs_reference']:g}x: {flag('speedup_vs_reference')})", file=file)
         d = out["daf_rel_diff_vs_reference"]
         print(f"  DAF difference       {'-' if d is None else format(d, '9.2e')}    (target <= 0.5 %: "
               f"{flag('daf_rel_diff_vs_reference')})", file=file)
+    if out.get("beam"):
+        bm = out["beam"]
+        print(f"  beam two-truck       cold crossing {bm['cold_crossing_s'] * 1e3:.1f} ms (target <= "
+              f"{T['beam_cold_crossing_s'] * 1e3:g} ms: {flag('beam_cold_crossing_s')}); "
+              f"{bm['crossings_per_s']:.1f} crossings/s batched (target >= {T['beam_crossings_per_s']:g}: "
+              f"{flag('beam_crossings_per_s')})", file=file)
     print(f"  total {out['total_wall_s']:.1f} s", file=file)

@@ -68,3 +68,44 @@ def memory_store(name: str) -> dict:
     on first use), e.g. ``"bridges"``: built bridges shared by the searches and
     the environments of one process."""
     return _MEMORY.setdefault(name, {})
+
+
+class BoundedStore(dict):
+    """A dict that keeps only its ``max_items`` most recently used entries
+    (for caches of large objects, e.g. sampled roads in a Monte Carlo study
+    where every run draws its own road)."""
+
+    def __init__(self, max_items: int):
+        super().__init__()
+        self.max_items = int(max_items)
+
+    def __getitem__(self, key):
+        value = super().pop(key)
+        super().__setitem__(key, value)          # most recent last
+        return value
+
+    def __setitem__(self, key, value):
+        if key in self:
+            super().pop(key)
+        super().__setitem__(key, value)
+        while len(self) > self.max_items:
+            super().pop(next(iter(self)))
+
+
+def bounded_store(name: str, max_items: int) -> BoundedStore:
+    """The process-wide :class:`BoundedStore` called ``name``."""
+    store = _MEMORY.get(name)
+    if not isinstance(store, BoundedStore):
+        store = _MEMORY[name] = BoundedStore(max_items)
+    return store
+
+
+#: Built bridges kept per process (each with its sampled tables).
+BRIDGE_CACHE_SIZE = 16
+
+
+def bridge_store() -> BoundedStore:
+    """The process-wide store of built bridges, keyed by
+    :func:`vbi_env.simulation.bridge_cache_key`: a built bridge also keeps its
+    sampled tables, so every later crossing on it reuses them."""
+    return bounded_store("bridges", BRIDGE_CACHE_SIZE)

@@ -37,12 +37,12 @@ def run_chunk(scenarios: Sequence) -> list[dict]:
     The worker function of every executor (it must stay importable at module
     level so process pools and Ray can pickle it by reference).
     """
-    from .cache import memory_store
+    from .cache import bridge_store
     from .simulation import simulate_batch
 
     if not scenarios:
         return []
-    bridges = memory_store("bridges")       # per process: a bridge and its tables are built once
+    bridges = bridge_store()       # per process: a bridge and its tables are built once
     return [r.to_dict() for r in simulate_batch(list(scenarios), record_history=False, bridges=bridges)]
 
 

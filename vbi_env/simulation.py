@@ -6,6 +6,7 @@ integrated together in one batched call; others are grouped automatically.
 from __future__ import annotations
 
 import json
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -130,10 +131,18 @@ def assemble(scenarios: list[Scenario], bridge=None, vehicles=None, travel_margi
         n_iter=sc0.n_iter, travel_margin_m=travel_margin_m, names=[sc.name for sc in scenarios])
 
 
+#: Built roads kept per process (with their sampled blocks): a search or a
+#: closed-loop env samples its road once, not per batch or per episode.
+ROAD_CACHE_SIZE = 8
+
+
 def shared_roads(scenarios) -> list:
     """One road object per distinct ``[road]`` table, shared by the scenarios
-    that use it (so a batch samples a common road once)."""
-    built: dict = {}
+    that use it (so a batch samples a common road once) and kept for the next
+    batches in a bounded in-memory store."""
+    from .cache import bounded_store
+
+    built = bounded_store("roads", ROAD_CACHE_SIZE)
     out = []
     for sc in scenarios:
         key = json.dumps([sc.road, str(sc.base_dir)], sort_keys=True, default=str)
@@ -254,10 +263,23 @@ def run_system(system: CoupledSystem, record_history: bool = False):
     return monitor, history
 
 
+def shared_bridge(sc: Scenario):
+    """The scenario's bridge from the process-wide store
+    (:func:`vbi_env.cache.bridge_store`; built on first use)."""
+    from .cache import bridge_store
+
+    bridges = bridge_store()
+    key = bridge_cache_key(sc)
+    if key not in bridges:
+        bridges[key] = build_bridge(sc.bridge, sc.base_dir)
+    return bridges[key]
+
+
 def simulate(sc: Scenario, record_history: bool = True, bridge=None) -> Result:
-    """Simulate one crossing.  ``bridge`` may pass a prebuilt bridge."""
+    """Simulate one crossing.  ``bridge`` may pass a prebuilt bridge; else the
+    process-wide one of :func:`shared_bridge` (with its sampled tables)."""
     start = time.perf_counter()
-    system = assemble([sc], bridge=bridge)
+    system = assemble([sc], bridge=bridge or shared_bridge(sc))
     monitor, history = run_system(system, record_history)
     return collect_results([sc], system, monitor, time.perf_counter() - start, history)[0]
 
@@ -267,15 +289,23 @@ def simulate_batch(scenarios, record_history: bool = False, bridges: dict | None
     """Simulate many crossings, batching compatible ones into one integration.
 
     Results come back in input order.  ``bridges`` caches built bridges by
-    their configuration (pass a dict to reuse it across calls).
+    their configuration (default: the process-wide store of
+    :func:`shared_bridge`).  ``progress``: a tqdm bar over the groups on stderr.
     """
+    from .cache import bridge_store
+
     scenarios = list(scenarios)
-    bridges = {} if bridges is None else bridges
+    bridges = bridge_store() if bridges is None else bridges
     groups: dict[str, list[int]] = {}
     for i, sc in enumerate(scenarios):
         groups.setdefault(_group_key(sc), []).append(i)
     results: list = [None] * len(scenarios)
-    for idx in groups.values():
+    group_list = list(groups.values())
+    if progress and len(group_list) > 1:
+        from tqdm import tqdm
+
+        group_list = tqdm(group_list, desc="crossings (groups)", unit="group", file=sys.stderr)
+    for idx in group_list:
         members = [scenarios[i] for i in idx]
         key = bridge_cache_key(members[0])
         if key not in bridges:

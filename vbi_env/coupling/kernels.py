@@ -504,3 +504,37 @@ def effect_values(y, members, S, K, tp, F, dyn, stat, lanes):
                 on = tp.on[w, l]
                 dyn[e, l] += on * F[w, l] * ((1.0 - f) * Ef.residual[e, line, i] + f * Ef.residual[e, line, i + 1])
                 stat[e, l] += on * P * ((1.0 - f) * Ef.influence[e, line, i] + f * Ef.influence[e, line, i + 1])
+
+
+# ------------------------------------------------------------- cost model
+def flops_per_member_step(S) -> float:
+    """Floating-point operations of one RK4 step of one member, counted from
+    the formulation (the loops above, every wheel as the masked kernels do;
+    a multiply-add counts 2, the software tanh 40).
+
+    Per step: two time parts (t + dt/2 without, t + dt with the residual
+    shapes), four right-hand sides, one solve of the residual loop
+    (``n_iter`` sweeps of two low-rank products) and three reuses, the
+    effects once, the RK4 updates.
+    """
+    V, Bt, Ef, O = S.vehicle, S.bridge, S.effect, S.options
+    nw = V.wheel_xi.shape[0]
+    nm = Bt.omega.shape[0]
+    nr = Bt.psi.shape[2]
+    nq = V.minv.shape[0]
+    ns, cs = V.bs_idx.shape
+    cw = V.bw_idx.shape[1]
+    ne = Ef.modal.shape[0]
+    n = 2 * (nq + nm)
+    time_part = nw * (8 + 2 * nm * 6 + 2 * 6)                         # kinematics, shapes, road
+    residual_shapes = nw * nr * 6
+    wheels = nw * (nm * 8 + cw * 4 + 8)                               # u, u', z, z', tyre force
+    springs = ns * (cs * 4 + 6 + 40 + cs * 2)                         # extension, rate, law, scatter
+    vehicle = nw * cw * 3 + 2 * int((V.minv_hi - V.minv_lo).sum()) + nq
+    bridge = nm * (nw * 2 + 6)
+    rhs = wheels + springs + vehicle + bridge
+    solve = O.n_iter * nw * nr * 4 + nw * 4
+    reuse = nw * 4
+    effects = ne * (nm * 2 + nw * 12)
+    rk4 = n * 10
+    return float(2 * time_part + residual_shapes + 4 * rhs + solve + 3 * reuse + effects + rk4)

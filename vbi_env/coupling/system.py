@@ -305,15 +305,16 @@ def road_samples(road: RoadProfile, k_lo: int, n: int, dx_m: float, blocks: dict
     """Heights and slopes (2, n) of both tracks at ``x = (k_lo + i) dx``.
 
     The road is evaluated in blocks of :data:`ROAD_BLOCK` samples aligned on
-    the grid ``k dx`` and kept in ``blocks`` (keyed by the road object), so
-    members of a batch that share a road evaluate it once, and a sample
-    never depends on which other members are in the batch.
+    the grid ``k dx`` and kept in ``blocks`` (the road's own store, see
+    :func:`road_block_cache`), so members and batches that share a road
+    evaluate it once, and a sample never depends on which other members are
+    in the batch.
     """
     heights = np.empty((2, n))
     slopes = np.empty((2, n))
     first, last = k_lo // ROAD_BLOCK, (k_lo + n - 1) // ROAD_BLOCK
     for blk in range(first, last + 1):
-        key = (id(road), blk)
+        key = (dx_m, blk)
         if key not in blocks:
             x = (blk * ROAD_BLOCK + np.arange(ROAD_BLOCK)) * dx_m
             if road.x_range_m is not None:
@@ -326,6 +327,14 @@ def road_samples(road: RoadProfile, k_lo: int, n: int, dx_m: float, blocks: dict
         heights[:, lo - k_lo:hi - k_lo] = h[:, lo - blk * ROAD_BLOCK:hi - blk * ROAD_BLOCK]
         slopes[:, lo - k_lo:hi - k_lo] = sl[:, lo - blk * ROAD_BLOCK:hi - blk * ROAD_BLOCK]
     return heights, slopes
+
+
+def road_block_cache(road) -> dict:
+    """The road object's own store of sampled blocks (see :func:`road_samples`)."""
+    store = road.__dict__.get("_vbi_blocks")
+    if store is None:
+        store = road.__dict__["_vbi_blocks"] = {}
+    return store
 
 
 def _lines(y_values, lateral: bool):
@@ -564,7 +573,6 @@ def road_tables(roads, V: dict, travel: Travel, x_entry: np.ndarray, road_dx_m: 
     x_lo = ends.min(axis=0).min(axis=1) - travel_margin_m
     x_hi = ends.max(axis=0).max(axis=1) + travel_margin_m
     n_road = int(np.ceil((x_hi - x_lo).max() / road_dx_m)) + 3
-    road_blocks: dict = {}
     road_r = np.empty((B, 2, n_road))
     road_rp = np.empty((B, 2, n_road))
     for b, road in enumerate(roads):
@@ -577,7 +585,7 @@ def road_tables(roads, V: dict, travel: Travel, x_entry: np.ndarray, road_dx_m: 
         k_lo = int(np.floor(x_lo[b] / road_dx_m))          # grid anchored at x = 0
         x_lo[b] = k_lo * road_dx_m
         n_b = min(n_road, int(np.ceil((x_hi[b] - x_lo[b]) / road_dx_m)) + 2)
-        heights, slopes = road_samples(road, k_lo, n_b, road_dx_m, road_blocks)
+        heights, slopes = road_samples(road, k_lo, n_b, road_dx_m, road_block_cache(road))
         road_r[b, :, :n_b] = heights
         road_rp[b, :, :n_b] = slopes
         road_r[b, :, n_b:] = heights[:, -1:]              # the tail the wheels never reach

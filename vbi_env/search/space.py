@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..bridge import build_bridge
-from ..cache import memory_store
+from ..cache import bridge_store
 from ..errors import ScenarioError
 from ..scenario import Scenario, get_key, load_scenario, with_overrides
 from ..simulation import assemble, bridge_cache_key, simulate_batch, static_envelope, vehicle_models
@@ -97,7 +97,7 @@ def shared_bridges() -> dict:
     """The process-wide bridge cache (pass as ``bridges=`` to simulate_batch),
     keyed by :func:`vbi_env.simulation.bridge_cache_key`: a built bridge also
     keeps its sampled tables, so every later crossing on it reuses them."""
-    return memory_store("bridges")
+    return bridge_store()
 
 
 def get_bridge(sc: Scenario):

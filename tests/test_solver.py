@@ -1,0 +1,117 @@
+"""The batch-first kernel: batch independence, the vectorisable tanh, the
+low-rank residual flexibility, travel segments and the per-step residual solve."""
+import math
+
+import numba as nb
+import numpy as np
+import pytest
+
+import vbi_env
+from vbi_env.coupling.kernels import LANES, tanh
+from vbi_env.coupling.system import RESIDUAL_FORCE_TOLERANCE, set_acceleration, travel_state
+from vbi_env.scenario import with_overrides
+from vbi_env.simulation import assemble, run_system
+
+BEAM = "scenarios/asvej_beam_scania_goldhofer.toml"
+
+
+@pytest.fixture(scope="module")
+def beam():
+    return vbi_env.load_scenario(BEAM, {"road.approach_length": 5.0, "free_vibration": 0.2})
+
+
+def test_member_result_does_not_depend_on_its_batch(beam):
+    """Alone (scalar kernel) and as member 7 of 20 (SIMD blocks of LANES, padded
+    last block, neighbours of other speeds and entry times): bit-identical."""
+    alone = vbi_env.simulate(beam, record_history=False)
+    others = [with_overrides(beam, {"vehicles.0.speed_kmh": 30 + 3 * k, "vehicles.1.entry_time": 0.1 * k})
+              for k in range(19)]
+    batch = vbi_env.simulate_batch(others[:7] + [beam] + others[7:])
+    assert len(batch) == 20 and 20 % LANES != 0
+    mine = batch[7]
+    for a, b in zip(alone.effects, mine.effects):
+        assert a["dynamic_extreme"] == b["dynamic_extreme"] and a["static_extreme"] == b["static_extreme"]
+    assert alone.wheel_force_max_N == mine.wheel_force_max_N
+
+
+def test_tanh_matches_libm_to_round_off():
+    f = nb.njit(lambda x: tanh(x))
+    xs = np.concatenate([np.linspace(-30, 30, 20001), np.logspace(-14, 1.4, 800), -np.logspace(-14, 1.4, 800)])
+    got = np.array([f(x) for x in xs])
+    ref = np.tanh(xs)
+    assert np.max(np.abs(got - ref) / np.maximum(np.abs(ref), 1e-300)) < 2e-15
+    assert f(0.0) == 0.0 and f(50.0) == 1.0 and f(-50.0) == -1.0
+
+
+def test_low_rank_residual_is_exact_at_full_rank_and_meets_its_tolerance():
+    """The eigen-decomposition of the sampled residual kernel reproduces every
+    table value at full rank; the truncation keeps the stated force tolerance."""
+    sc = vbi_env.load_scenario("scenarios/asvej_scania_goldhofer.toml")     # plate: 4 wheel lines
+    system = assemble([sc])
+    modes = system.residual
+    n_lines, n_r, n_all = modes.shapes.shape
+    flat = modes.shapes.reshape(n_lines * n_r, n_all)
+    full = (flat * modes.signs) @ flat.T
+    bridge = system.bridge
+    xr = np.linspace(0, bridge.length_m, n_r)
+    ys = sorted({float(k[1]) for k in bridge.__dict__["_vbi_tables"] if k[0] == "residual"})
+    block = bridge.residual_flexibility(xr, np.full_like(xr, ys[0]), xr, np.full_like(xr, ys[-1]))
+    np.testing.assert_allclose(full[:n_r, -n_r:], block, atol=1e-12 * np.abs(block).max())
+    M = system.tables.bridge.psi.shape[2]
+    kt = float(system.tables.vehicle.tyre_k.max())
+    trunc = (flat[:, :M] * modes.signs[:M]) @ flat[:, :M].T
+    assert kt * np.abs(full - trunc).max() <= RESIDUAL_FORCE_TOLERANCE
+    assert 0 < M < n_all
+
+
+def test_speed_linear_in_travel_segments_follow_the_closed_form(beam):
+    """A segment with dv/ds = g: v(s) = v0 + g (s - s0) along the travel, and
+    s(t) = s0 + v0 (e^{g t} - 1) / g; a constant-acceleration segment: s = s0 + v0 t + a t^2 / 2."""
+    system = assemble([beam])
+    K = system.kin
+    K.seg_g[0, 0, 0] = -0.2
+    t = K.seg_t[0, 0, 0] + np.linspace(0, 3, 7)
+    s, v, a = (np.array([c[0, 0] for c in travel_state(K, np.array([tt]))]) for tt in t) if False else (None,) * 3
+    rows = [travel_state(K, np.array([tt])) for tt in t]
+    s = np.array([r[0][0, 0] for r in rows])
+    v = np.array([r[1][0, 0] for r in rows])
+    a = np.array([r[2][0, 0] for r in rows])
+    s0, v0, g = K.seg_s[0, 0, 0], K.seg_v[0, 0, 0], -0.2
+    tau = t - t[0]
+    np.testing.assert_allclose(s, s0 + v0 * np.expm1(g * tau) / g, rtol=1e-13)
+    np.testing.assert_allclose(v, v0 + g * (s - s0), rtol=1e-13)
+    np.testing.assert_allclose(a, g * v, rtol=1e-13)
+    set_acceleration(K, np.array([t[-1]]), np.array([[1.5, 0.0]]))
+    s2, v2, a2 = travel_state(K, np.array([t[-1] + 2.0]))
+    assert s2[0, 0] == pytest.approx(s[-1] + v[-1] * 2.0 + 0.5 * 1.5 * 4.0, rel=1e-13)
+    assert v2[0, 0] == pytest.approx(v[-1] + 3.0, rel=1e-13) and a2[0, 0] == 1.5
+
+
+def test_residual_solved_once_per_step_agrees_with_the_reference(beam):
+    """The fast path (low-rank residual, loop solved at each step's first stage)
+    against solve_ivp with the full-rank residual iterated to convergence at
+    every evaluation (model-spec 4: lagging must change no result beyond 0.1 %)."""
+    from vbi_env.effects.daf import daf, signed_extremes
+    from vbi_env.solver.reference import integrate_reference
+
+    sc = vbi_env.load_scenario("scenarios/asvej_beam_scania_bump.toml",
+                               {"road.approach_length": 5.0, "free_vibration": 0.2})
+    system = assemble([sc])
+    assert system.tables.bridge.psi.shape[2] > 0            # the residual loop is on
+    mon, _ = run_system(system)
+    ref = integrate_reference(system, 0, rtol=1e-7, atol=1e-10)
+    st_f, dyn_f = signed_extremes(mon.dyn_max, mon.dyn_min, mon.st_max, mon.st_min)
+    st_r, dyn_r = signed_extremes(ref.dyn_max, ref.dyn_min, ref.st_max, ref.st_min)
+    assert np.max(np.abs(daf(st_f, dyn_f) / daf(st_r, dyn_r) - 1)) < 1e-3
+    assert np.max(np.abs(dyn_f / dyn_r - 1)) < 1e-3
+    np.testing.assert_allclose(st_f, st_r, rtol=1e-12)
+
+
+def test_extreme_times_are_those_of_the_history(beam):
+    r = vbi_env.simulate(beam)
+    h = r.history
+    m = r.system
+    for e in range(len(m.effects)):
+        k = int(np.argmax(h["effect_dyn"][:, e]))
+        assert h["effect_dyn"][k, e] == pytest.approx(r.effects[e]["dynamic_extreme"]) or \
+            h["effect_dyn"][:, e].min() == pytest.approx(r.effects[e]["dynamic_extreme"])
