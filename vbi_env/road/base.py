@@ -9,8 +9,16 @@ beyond the deck length (approach of direction -1 traffic).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import NamedTuple
 
 import numpy as np
+
+
+class GridSamples(NamedTuple):
+    """Both tracks of a road on a uniform grid ``x_i = x0 + i dx``."""
+
+    heights_m: np.ndarray   # (2, n) road height r (m) of track 0 and 1
+    slopes: np.ndarray      # (2, n) dr/dx (dimensionless)
 
 
 class RoadProfile(ABC):
@@ -32,13 +40,19 @@ class RoadProfile(ABC):
     def slope(self, x_m, track) -> np.ndarray:
         """Exact ``dr/dx`` (dimensionless) at ``x_m`` on ``track``, broadcast."""
 
+    def sample_grid(self, x0_m: float, dx_m: float, n: int) -> GridSamples:
+        """Heights and slopes of both tracks at ``x_i = x0_m + i dx_m``, ``i < n``.
+
+        Profiles with a faster evaluation on uniform grids override this.
+        """
+        x = x0_m + dx_m * np.arange(n)
+        return GridSamples(np.stack([self.height(x, 0), self.height(x, 1)]),
+                           np.stack([self.slope(x, 0), self.slope(x, 1)]))
+
     def tabulate(self, x_min_m: float, x_max_m: float, dx_m: float):
         """Sample both tracks on a uniform grid for the solver's fast path.
 
         Returns ``(x0_m, dx_m, heights (2, n), slopes (2, n))``.
         """
         n = int(np.ceil((x_max_m - x_min_m) / dx_m)) + 1
-        x = x_min_m + dx_m * np.arange(n)
-        heights = np.stack([self.height(x, 0), self.height(x, 1)])
-        slopes = np.stack([self.slope(x, 0), self.slope(x, 1)])
-        return float(x_min_m), float(dx_m), heights, slopes
+        return (float(x_min_m), float(dx_m), *self.sample_grid(x_min_m, dx_m, n))

@@ -56,16 +56,42 @@ per point is O(terms) instead of O(n_waves): 1e5 points on a 1 cm grid take a
 few tens of milliseconds (single BLAS thread), about ten times less than the
 plain sum, which is still used for scattered points (fewer than one point per
 two nodes).  The slope is the exact derivative of the same series.
+
+Uniform grids
+-------------
+:meth:`ISO8608Road.sample_grid` gives heights and slopes of both tracks at
+``x_i = x0 + i dx`` in one pass (what the solver needs: ~30,000 points per
+track for a 150 m crossing at dx = 5 mm).  The grid is cut into segments of
+``m`` points, half-width ``h = m dx / 2`` and centre ``X_j``; inside a segment
+(``x = X_j + h s``, ``|s| < 1``) each wave is its Chebyshev series (Jacobi-Anger)::
+
+    e^{i w x} = e^{i w X_j} sum_p eps_p i^p J_p(w h) T_p(s),   eps_0 = 1, eps_p = 2,
+
+so ``r(x) = sum_p D_jp T_p(s)`` with the real ``D_jp = sum_k eps_p J_p(w_k h)
+Re(i^p c_k e^{i w_k X_j})``: one real product per wave and term, because
+``i^p J_p`` is real or imaginary.  ``|T_p| <= 1`` and ``|J_p| <= 1``, so unlike
+a Taylor series the terms never grow: ``w h`` can be large (``max(w) h`` ~ 24,
+``m`` = 153 at dx = 5 mm) and wave ``k`` only needs the ~``w_k h + 10 (w_k h)^(1/3)``
+terms down to 1e-17 of its amplitude (low-frequency waves a handful).  The
+segment phases ``e^{i w X_j}`` are rotated from segment to segment
+(``e^{i w m dx}``) and recomputed exactly every :data:`_ANCHOR` segments; the
+grid points are symmetric about ``X_j``, so the even and odd terms
+(``T_p(-s) = (-1)^p T_p(s)``) are summed over half the points.  The slope uses
+``T_p' = p sin(p theta) / sin(theta)`` (``s = cos theta``) on the same ``D_jp``.
+The ``J_p`` come from Miller's backward recurrence.  Grids too coarse for
+segments of :data:`_MIN_SEGMENT_POINTS` points fall back to ``height`` / ``slope``.
 """
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
+import numba as nb
 import numpy as np
 import scipy.special
 
 from ..errors import ScenarioError
-from .base import RoadProfile
+from .base import GridSamples, RoadProfile
 from .profiles import per_track
 
 N0_CYCLES_PER_M = 0.1
@@ -80,6 +106,11 @@ _N_TERMS = 32          # Taylor terms for |w h| <= pi: pi^32 / 32! ~ 3e-20
 _BLOCK = 32            # nodes per block of the node sums
 _GROUP = 64            # blocks per matrix product (bounds memory for scattered points)
 _CHUNK = 1 << 15       # points per evaluation chunk
+
+_SEGMENT_PHASE = 24.0      # target max(w) h (rad) of a uniform-grid segment (measured optimum ~20..30)
+_SERIES_TOL = 1e-17        # Chebyshev tail 2 sum_{p>=P} |J_p(w h)| kept below this (relative to |c_k|)
+_ANCHOR = 32               # segments between exact recomputations of the rotated phases
+_MIN_SEGMENT_POINTS = 8    # coarser grids: plain height / slope
 
 
 def displacement_psd(n_cpm, gd_n0_m3: float) -> np.ndarray:
@@ -179,6 +210,150 @@ def evaluate_cosine_sum(x_m, omega, coef, derivative: bool = False) -> np.ndarra
     return out.reshape(np.shape(x_m))
 
 
+@nb.njit(cache=True)
+def bessel_j_table(x, n_orders):
+    """``J_p(x_k)`` for ``p < n_orders`` (``(x.size, n_orders)``) by Miller's backward recurrence.
+
+    ``J_{p-1} = (2p / x) J_p - J_{p+1}`` from a start order well above both
+    ``n_orders`` and ``x`` (where ``J`` is negligible), normalised with
+    ``J_0 + 2 sum_p J_2p = 1``; accurate to ~1e-16 (absolute) for any ``x >= 0``.
+    """
+    out = np.zeros((x.size, n_orders))
+    for k in range(x.size):
+        xk = x[k]
+        if xk == 0.0:
+            out[k, 0] = 1.0
+            continue
+        start = 2 * ((n_orders + int(math.sqrt(40.0 * n_orders)) + int(xk)) // 2) + 2
+        j_above, j_here, norm = 0.0, 1e-300, 0.0          # J_{p+1}, J_p (unnormalised)
+        for p in range(start, 0, -1):
+            j_above, j_here = j_here, 2.0 * p / xk * j_here - j_above   # j_here = J_{p-1}
+            if p - 1 < n_orders:
+                out[k, p - 1] = j_here
+            if p > 1 and (p - 1) % 2 == 0:
+                norm += 2.0 * j_here
+            if abs(j_here) > 1e250:                      # rescale: small x grows fast downwards
+                j_here *= 1e-250
+                j_above *= 1e-250
+                norm *= 1e-250
+                out[k] *= 1e-250
+        out[k] /= norm + j_here
+    return out
+
+
+class _GridPlan(NamedTuple):
+    """Chebyshev segments for one grid spacing (module docstring, "Uniform grids").
+
+    Even terms ``p = 2q`` and odd terms ``p = 2q + 1`` are stored apart; ``half``
+    = ``(m + 1) // 2`` points ``s_i <= 0`` per segment, the others mirrored.
+    """
+
+    points_per_segment: int      # m
+    n_even: np.ndarray           # (N,) int: even terms wave k needs
+    n_odd: np.ndarray            # (N,) int: odd terms wave k needs
+    weight_even: np.ndarray      # (N, Q_even) +-eps_p J_p(w_k h), p = 2q: D_p = sum_k weight Re(u_k)
+    weight_odd: np.ndarray       # (N, Q_odd)  +-eps_p J_p(w_k h), p = 2q + 1: D_p = sum_k weight Im(u_k)
+    basis_even: np.ndarray       # (Q_even, half) T_p(s_i)
+    basis_odd: np.ndarray        # (Q_odd, half)
+    dbasis_even: np.ndarray      # (Q_even, half) T_p'(s_i) / h  (1/metre)
+    dbasis_odd: np.ndarray       # (Q_odd, half)
+
+
+def _grid_plan(omega: np.ndarray, dx_m: float) -> _GridPlan | None:
+    """The segment layout and series weights for waves ``omega`` (rad/m) on spacing ``dx_m``;
+    None when segments would hold fewer than :data:`_MIN_SEGMENT_POINTS` points."""
+    m = int(round(2.0 * _SEGMENT_PHASE / (omega.max() * dx_m)))
+    if m < _MIN_SEGMENT_POINTS:
+        return None
+    h = 0.5 * m * dx_m
+    phase = omega * h
+    n_orders = int(phase.max() + 10.0 * np.cbrt(phase.max()) + 20)
+    J = bessel_j_table(phase, n_orders)
+    tail = 2.0 * np.cumsum(np.abs(J[:, ::-1]), axis=1)[:, ::-1]       # 2 sum_{q >= p} |J_q|
+    assert tail[:, -1].max() < _SERIES_TOL, "Bessel table too short"
+    n_terms = np.maximum(1, np.count_nonzero(tail >= _SERIES_TOL, axis=1))
+    p = np.arange(int(n_terms.max()))
+    # Re(i^p u) = (Re u, -Im u, -Re u, Im u) for p % 4 = (0, 1, 2, 3)
+    weight = J[:, :p.size] * np.where(p == 0, 1.0, 2.0) * np.array([1.0, -1.0, -1.0, 1.0])[p % 4]
+    theta = np.arccos((np.arange((m + 1) // 2) - 0.5 * (m - 1)) / (0.5 * m))  # s_i = (i - (m-1)/2) dx / h
+    basis = np.cos(np.outer(p, theta))
+    dbasis = p[:, None] * np.sin(np.outer(p, theta)) / (np.sin(theta) * h)
+    even, odd = slice(0, None, 2), slice(1, None, 2)
+    return _GridPlan(m, (n_terms + 1) // 2, n_terms // 2,
+                     *(np.ascontiguousarray(a) for a in (weight[:, even], weight[:, odd], basis[even], basis[odd],
+                                                         dbasis[even], dbasis[odd])))
+
+
+@nb.njit(cache=True)
+def _segment_sums(u_re, u_im, plan, out_even, out_odd):
+    """Both tracks' ``D_p`` of one segment: ``sum_k weight_kp Re(u_tk)`` for even ``p``, ``Im`` for odd
+    (``u_tk = c_tk e^{i w_k X_j}``, shape (2, N)), into ``out_even`` (2, Q_even) / ``out_odd`` (2, Q_odd)."""
+    out_even[:] = 0.0
+    out_odd[:] = 0.0
+    for k in range(u_re.shape[1]):
+        re0, re1, im0, im1 = u_re[0, k], u_re[1, k], u_im[0, k], u_im[1, k]
+        for q in range(plan.n_even[k]):
+            w = plan.weight_even[k, q]
+            out_even[0, q] += re0 * w
+            out_even[1, q] += re1 * w
+        for q in range(plan.n_odd[k]):
+            w = plan.weight_odd[k, q]
+            out_odd[0, q] += im0 * w
+            out_odd[1, q] += im1 * w
+
+
+@nb.njit(cache=True)
+def _half_sums(D, basis, dbasis, value, deriv):
+    """``value_ti = sum_q D_tq basis_qi`` and ``deriv_ti = sum_q D_tq dbasis_qi`` for both tracks."""
+    value[:] = 0.0
+    deriv[:] = 0.0
+    for q in range(D.shape[1]):
+        d0, d1 = D[0, q], D[1, q]
+        for i in range(value.shape[1]):
+            b, db = basis[q, i], dbasis[q, i]
+            value[0, i] += d0 * b
+            value[1, i] += d1 * b
+            deriv[0, i] += d0 * db
+            deriv[1, i] += d1 * db
+
+
+@nb.njit(cache=True)
+def _grid_kernel(x0_m, dx_m, n, omega, coef, plan):
+    """Heights and slopes ``(2, n)`` of ``Re sum_k coef_tk e^{i omega_k x}`` at ``x = x0 + i dx``."""
+    m = plan.points_per_segment
+    half = plan.basis_even.shape[1]
+    heights, slopes = np.empty((2, n)), np.empty((2, n))
+    rot_re, rot_im = np.cos(omega * (m * dx_m)), np.sin(omega * (m * dx_m))   # one segment further
+    u_re, u_im = np.empty((2, omega.size)), np.empty((2, omega.size))        # coef e^{i w X_j}
+    D_even, D_odd = np.empty((2, plan.basis_even.shape[0])), np.empty((2, plan.basis_odd.shape[0]))
+    ev, od, dev, dod = np.empty((2, half)), np.empty((2, half)), np.empty((2, half)), np.empty((2, half))
+    for j in range((n + m - 1) // m):
+        if j % _ANCHOR == 0:
+            centre = x0_m + (j * m + 0.5 * (m - 1)) * dx_m
+            for t in range(2):
+                u = coef[t] * np.exp(1j * omega * centre)
+                u_re[t], u_im[t] = u.real, u.imag
+        else:
+            for t in range(2):
+                for k in range(omega.size):
+                    a = u_re[t, k] * rot_re[k] - u_im[t, k] * rot_im[k]
+                    u_im[t, k] = u_re[t, k] * rot_im[k] + u_im[t, k] * rot_re[k]
+                    u_re[t, k] = a
+        _segment_sums(u_re, u_im, plan, D_even, D_odd)
+        _half_sums(D_even, plan.basis_even, plan.dbasis_even, ev, dev)   # even in s; its slope odd
+        _half_sums(D_odd, plan.basis_odd, plan.dbasis_odd, od, dod)      # odd in s; its slope even
+        lo, count = j * m, min(m, n - j * m)
+        for t in range(2):
+            for i in range(half):
+                mirror = m - 1 - i                                       # s_mirror = -s_i
+                if i < count:
+                    heights[t, lo + i] = ev[t, i] + od[t, i]
+                    slopes[t, lo + i] = dev[t, i] + dod[t, i]
+                if mirror != i and mirror < count:
+                    heights[t, lo + mirror] = ev[t, i] - od[t, i]
+                    slopes[t, lo + mirror] = dod[t, i] - dev[t, i]
+    return heights, slopes
+
 class ISO8608Road(RoadProfile):
     """Random two-track road of an ISO 8608 class (see the module docstring).
 
@@ -229,6 +404,7 @@ class ISO8608Road(RoadProfile):
         common = np.sqrt(gamma) * np.exp(1j * phases[0])
         self.coefficients = self.amplitudes_m * (common + np.sqrt(1.0 - gamma) * np.exp(1j * phases[1:]))
         self._omega = 2.0 * np.pi * self.frequencies_cpm
+        self._grid_plans: dict = {}    # dx_m -> _GridPlan (or None), see sample_grid
 
     def coherence(self, n_cpm) -> np.ndarray:
         """Track coherence gamma(n) of this road's ``tracks`` mode."""
@@ -249,6 +425,22 @@ class ISO8608Road(RoadProfile):
     def slope(self, x_m, track) -> np.ndarray:
         return per_track(lambda x, t: evaluate_cosine_sum(x, self._omega, self.coefficients[t], derivative=True),
                          x_m, track)
+
+    def sample_grid(self, x0_m: float, dx_m: float, n: int) -> GridSamples:
+        """Heights and slopes of both tracks at ``x_i = x0_m + i dx_m``, ``i < n``, in one pass.
+
+        Equal to :meth:`height` / :meth:`slope` to round-off (~1e-13 of the RMS height,
+        ~1e-12 of the RMS slope), about 20 times faster on the solver's 5 mm grid
+        (module docstring, "Uniform grids").
+        """
+        if not dx_m > 0.0 or n < 0:
+            raise ValueError(f"sample_grid needs dx_m > 0 and n >= 0, got dx_m={dx_m!r}, n={n!r}")
+        if dx_m not in self._grid_plans:
+            self._grid_plans[dx_m] = _grid_plan(self._omega, float(dx_m))
+        plan = self._grid_plans[dx_m]
+        if plan is None:
+            return super().sample_grid(x0_m, dx_m, n)
+        return GridSamples(*_grid_kernel(float(x0_m), float(dx_m), int(n), self._omega, self.coefficients, plan))
 
     def __repr__(self) -> str:
         return (f"ISO8608Road(road_class={self.road_class!r}, seed={self.seed}, tracks={self.tracks!r}, "
