@@ -32,14 +32,6 @@ class RoadProfile(ABC):
 
     x_range_m: tuple | None = None
 
-    @abstractmethod
-    def height(self, x_m, track) -> np.ndarray:
-        """Road height r (m, up) at ``x_m`` on ``track`` (0 or 1), broadcast."""
-
-    @abstractmethod
-    def slope(self, x_m, track) -> np.ndarray:
-        """Exact ``dr/dx`` (dimensionless) at ``x_m`` on ``track``, broadcast."""
-
     def sample_grid(self, x0_m: float, dx_m: float, n: int) -> GridSamples:
         """Heights and slopes of both tracks at ``x_i = x0_m + i dx_m``, ``i < n``.
 
@@ -49,10 +41,21 @@ class RoadProfile(ABC):
         return GridSamples(np.stack([self.height(x, 0), self.height(x, 1)]),
                            np.stack([self.slope(x, 0), self.slope(x, 1)]))
 
+    @abstractmethod
+    def height(self, x_m, track) -> np.ndarray:
+        """Road height r (m, up) at ``x_m`` on ``track`` (0 or 1), broadcast."""
+
+    @abstractmethod
+    def slope(self, x_m, track) -> np.ndarray:
+        """Exact ``dr/dx`` (dimensionless) at ``x_m`` on ``track``, broadcast."""
+
     def tabulate(self, x_min_m: float, x_max_m: float, dx_m: float):
         """Sample both tracks on a uniform grid for the solver's fast path.
 
         Returns ``(x0_m, dx_m, heights (2, n), slopes (2, n))``.
         """
         n = int(np.ceil((x_max_m - x_min_m) / dx_m)) + 1
-        return (float(x_min_m), float(dx_m), *self.sample_grid(x_min_m, dx_m, n))
+        x = x_min_m + dx_m * np.arange(n)
+        heights = np.stack([self.height(x, 0), self.height(x, 1)])
+        slopes = np.stack([self.slope(x, 0), self.slope(x, 1)])
+        return float(x_min_m), float(dx_m), heights, slopes
