@@ -111,6 +111,7 @@ _SEGMENT_PHASE = 24.0      # target max(w) h (rad) of a uniform-grid segment (me
 _SERIES_TOL = 1e-17        # Chebyshev tail 2 sum_{p>=P} |J_p(w h)| kept below this (relative to |c_k|)
 _ANCHOR = 32               # segments between exact recomputations of the rotated phases
 _MIN_SEGMENT_POINTS = 8    # coarser grids: plain height / slope
+_MAX_SEGMENT_POINTS = 2048  # finer grids: shorter segments (bounds the basis tables)
 
 
 def displacement_psd(n_cpm, gd_n0_m3: float) -> np.ndarray:
@@ -262,7 +263,7 @@ class _GridPlan(NamedTuple):
 def _grid_plan(omega: np.ndarray, dx_m: float) -> _GridPlan | None:
     """The segment layout and series weights for waves ``omega`` (rad/m) on spacing ``dx_m``;
     None when segments would hold fewer than :data:`_MIN_SEGMENT_POINTS` points."""
-    m = int(round(2.0 * _SEGMENT_PHASE / (omega.max() * dx_m)))
+    m = min(_MAX_SEGMENT_POINTS, int(round(2.0 * _SEGMENT_PHASE / (omega.max() * dx_m))))
     if m < _MIN_SEGMENT_POINTS:
         return None
     h = 0.5 * m * dx_m
