@@ -78,8 +78,9 @@ segment phases ``e^{i w X_j}`` are rotated from segment to segment
 grid points are symmetric about ``X_j``, so the even and odd terms
 (``T_p(-s) = (-1)^p T_p(s)``) are summed over half the points.  The slope uses
 ``T_p' = p sin(p theta) / sin(theta)`` (``s = cos theta``) on the same ``D_jp``.
-The ``J_p`` come from Miller's backward recurrence.  Grids too coarse for
-segments of :data:`_MIN_SEGMENT_POINTS` points fall back to ``height`` / ``slope``.
+The ``J_p`` come from Miller's backward recurrence.  Segments hold at most
+:data:`_MAX_SEGMENT_POINTS` points; grids too coarse for segments of
+:data:`_MIN_SEGMENT_POINTS` points fall back to ``height`` / ``slope``.
 """
 from __future__ import annotations
 
@@ -431,8 +432,18 @@ class ISO8608Road(RoadProfile):
         """Heights and slopes of both tracks at ``x_i = x0_m + i dx_m``, ``i < n``, in one pass.
 
         Equal to :meth:`height` / :meth:`slope` to round-off (~1e-13 of the RMS height,
-        ~1e-12 of the RMS slope), about 20 times faster on the solver's 5 mm grid
-        (module docstring, "Uniform grids").
+        ~3e-12 of the RMS slope) and 12-25 times faster than them on the solver's 5 mm
+        grid (``agents/bench_road.py``; module docstring, "Uniform grids").
+
+        Parameters
+        ----------
+        x0_m : first grid point (m)
+        dx_m : grid spacing (m, > 0)
+        n : number of points (>= 0)
+
+        Returns
+        -------
+        GridSamples ``(heights_m (2, n), slopes (2, n))``, row = track.
         """
         if not dx_m > 0.0 or n < 0:
             raise ValueError(f"sample_grid needs dx_m > 0 and n >= 0, got dx_m={dx_m!r}, n={n!r}")
