@@ -261,6 +261,37 @@ class _GridPlan(NamedTuple):
     dbasis_odd: np.ndarray       # (Q_odd, half)
 
 
+@nb.njit(cache=True)
+def _series_lengths(J, tol):
+    """Per row ``k`` the smallest ``P >= 1`` with ``2 sum_{p >= P} |J[k, p]| < tol``."""
+    out = np.ones(J.shape[0], dtype=np.int64)
+    for k in range(J.shape[0]):
+        tail = 0.0
+        for p in range(J.shape[1] - 1, 0, -1):
+            tail += 2.0 * abs(J[k, p])
+            if tail >= tol:
+                out[k] = p + 1
+                break
+    return out
+
+
+@nb.njit(cache=True)
+def _chebyshev_basis(s, n_terms, h):
+    """``T_p(s_i)`` and ``T_p'(s_i) / h = p U_{p-1}(s_i) / h`` for ``p < n_terms``, (n_terms, s.size)
+    each, by the three-term recurrences of ``T`` and ``U``."""
+    T, dT = np.empty((n_terms, s.size)), np.empty((n_terms, s.size))
+    for i in range(s.size):
+        x = s[i]
+        t, t_next = 1.0, x       # T_p, T_{p+1}
+        u_prev, u = 0.0, 1.0     # U_{p-1}, U_p
+        for p in range(n_terms):
+            T[p, i] = t
+            dT[p, i] = p * u_prev / h
+            t, t_next = t_next, 2.0 * x * t_next - t
+            u_prev, u = u, 2.0 * x * u - u_prev
+    return T, dT
+
+
 def _grid_plan(omega: np.ndarray, dx_m: float) -> _GridPlan | None:
     """The segment layout and series weights for waves ``omega`` (rad/m) on spacing ``dx_m``;
     None when segments would hold fewer than :data:`_MIN_SEGMENT_POINTS` points."""
@@ -271,15 +302,13 @@ def _grid_plan(omega: np.ndarray, dx_m: float) -> _GridPlan | None:
     phase = omega * h
     n_orders = int(phase.max() + 10.0 * np.cbrt(phase.max()) + 20)
     J = bessel_j_table(phase, n_orders)
-    tail = 2.0 * np.cumsum(np.abs(J[:, ::-1]), axis=1)[:, ::-1]       # 2 sum_{q >= p} |J_q|
-    assert tail[:, -1].max() < _SERIES_TOL, "Bessel table too short"
-    n_terms = np.maximum(1, np.count_nonzero(tail >= _SERIES_TOL, axis=1))
-    p = np.arange(int(n_terms.max()))
+    n_terms = _series_lengths(J, _SERIES_TOL)
+    assert n_terms.max() < n_orders, "Bessel table too short"
+    p = np.arange(n_terms.max())
     # Re(i^p u) = (Re u, -Im u, -Re u, Im u) for p % 4 = (0, 1, 2, 3)
     weight = J[:, :p.size] * np.where(p == 0, 1.0, 2.0) * np.array([1.0, -1.0, -1.0, 1.0])[p % 4]
-    theta = np.arccos((np.arange((m + 1) // 2) - 0.5 * (m - 1)) / (0.5 * m))  # s_i = (i - (m-1)/2) dx / h
-    basis = np.cos(np.outer(p, theta))
-    dbasis = p[:, None] * np.sin(np.outer(p, theta)) / (np.sin(theta) * h)
+    s = (np.arange((m + 1) // 2) - 0.5 * (m - 1)) / (0.5 * m)         # (i - (m-1)/2) dx / h <= 0
+    basis, dbasis = _chebyshev_basis(s, p.size, h)
     even, odd = slice(0, None, 2), slice(1, None, 2)
     return _GridPlan(m, (n_terms + 1) // 2, n_terms // 2,
                      *(np.ascontiguousarray(a) for a in (weight[:, even], weight[:, odd], basis[even], basis[odd],
