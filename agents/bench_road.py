@@ -46,15 +46,21 @@ class RoadSamplingBench:
         return self.current_s / self.grid_blocks_s
 
 
-def _per_road_seconds(sample, roads) -> tuple[float, list]:
-    t0 = time.perf_counter()
-    out = [sample(road) for road in roads()]
-    return (time.perf_counter() - t0) / len(out), out
+def _per_road_seconds(sample, roads, repeats: int) -> tuple[float, list]:
+    """Best over ``repeats`` passes of the mean time per road (timeit practice), and the last samples."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = [sample(road) for road in roads()]
+        best = min(best, (time.perf_counter() - t0) / len(out))
+    return best, out
 
 
 def bench_road_sampling(n_roads: int = 20, length_m: float = 150.0, dx_m: float = 0.005, x_start_m: float = -60.0,
-                        road_class: str = "B", tracks: str = "coherent", n_waves: int = 200) -> RoadSamplingBench:
-    """Time both paths on ``n_roads`` roads (seeds 0..n_roads-1, drawn inside the timing)."""
+                        road_class: str = "B", tracks: str = "coherent", n_waves: int = 200,
+                        repeats: int = 3) -> RoadSamplingBench:
+    """Time both paths on ``n_roads`` roads (seeds 0..n_roads-1, drawn inside the timing), best of
+    ``repeats`` passes each."""
     import numpy as np
 
     from vbi_env.coupling.system import ROAD_BLOCK, road_samples
@@ -72,9 +78,9 @@ def bench_road_sampling(n_roads: int = 20, length_m: float = 150.0, dx_m: float 
     warm = next(roads())                      # numba: load the cache (or compile) outside the timing
     road_samples(warm, k_lo, n, dx_m, {})
     warm.sample_grid(k_lo * dx_m, dx_m, n)
-    current_s, current = _per_road_seconds(lambda r: road_samples(r, k_lo, n, dx_m, {}), roads)
-    grid_blocks_s, _ = _per_road_seconds(grid_blocks, roads)
-    grid_one_call_s, grid = _per_road_seconds(lambda r: r.sample_grid(k_lo * dx_m, dx_m, n), roads)
+    current_s, current = _per_road_seconds(lambda r: road_samples(r, k_lo, n, dx_m, {}), roads, repeats)
+    grid_blocks_s, _ = _per_road_seconds(grid_blocks, roads, repeats)
+    grid_one_call_s, grid = _per_road_seconds(lambda r: r.sample_grid(k_lo * dx_m, dx_m, n), roads, repeats)
 
     def worst(index):
         return max(float(np.max(np.abs(c[index] - g[index]), axis=1).max() / np.sqrt(np.mean(c[index] ** 2)))
@@ -86,6 +92,7 @@ def bench_road_sampling(n_roads: int = 20, length_m: float = 150.0, dx_m: float 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--roads", type=int, default=20)
+    p.add_argument("--repeats", type=int, default=3, help="passes per path (the best counts)")
     p.add_argument("--length", type=float, default=150.0, help="sampled length (m)")
     p.add_argument("--dx", type=float, default=0.005, help="grid spacing (m)")
     p.add_argument("--tracks", default="coherent", choices=("identical", "independent", "coherent"))
@@ -95,8 +102,9 @@ def main(argv=None) -> None:
     if args.blas_threads is not None:
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
             os.environ[var] = str(args.blas_threads)
-    res = bench_road_sampling(args.roads, args.length, args.dx, tracks=args.tracks, n_waves=args.n_waves)
-    print(f"{args.roads} roads, {args.length:g} m at dx = {args.dx:g} m ({round(args.length / args.dx)} points "
+    res = bench_road_sampling(args.roads, args.length, args.dx, tracks=args.tracks, n_waves=args.n_waves,
+                              repeats=args.repeats)
+    print(f"{args.roads} roads (best of {args.repeats} passes), {args.length:g} m at dx = {args.dx:g} m ({round(args.length / args.dx)} points "
           f"per track), n_waves = {args.n_waves}, tracks = {args.tracks}, "
           f"BLAS threads = {os.environ.get('OPENBLAS_NUM_THREADS', 'default')}")
     print(f"  current road_samples   {1e3 * res.current_s:8.2f} ms / road")
