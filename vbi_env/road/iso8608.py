@@ -349,6 +349,15 @@ def _half_sums(D, basis, dbasis, value, deriv):
 
 
 @nb.njit(cache=True)
+def _rotate(u_re, u_im, rot_re, rot_im):
+    """``u *= rot`` elementwise for complex numbers stored as real and imaginary parts."""
+    for k in range(u_re.size):
+        a = u_re[k] * rot_re[k] - u_im[k] * rot_im[k]
+        u_im[k] = u_re[k] * rot_im[k] + u_im[k] * rot_re[k]
+        u_re[k] = a
+
+
+@nb.njit(cache=True)
 def _grid_kernel(x0_m, dx_m, n, omega, coef, plan):
     """Heights and slopes ``(2, n)`` of ``Re sum_k coef_tk e^{i omega_k x}`` at ``x = x0 + i dx``."""
     m = plan.points_per_segment
@@ -365,25 +374,21 @@ def _grid_kernel(x0_m, dx_m, n, omega, coef, plan):
                 u = coef[t] * np.exp(1j * omega * centre)
                 u_re[t], u_im[t] = u.real, u.imag
         else:
-            for t in range(2):
-                for k in range(omega.size):
-                    a = u_re[t, k] * rot_re[k] - u_im[t, k] * rot_im[k]
-                    u_im[t, k] = u_re[t, k] * rot_im[k] + u_im[t, k] * rot_re[k]
-                    u_re[t, k] = a
+            _rotate(u_re[0], u_im[0], rot_re, rot_im)
+            _rotate(u_re[1], u_im[1], rot_re, rot_im)
         _segment_sums(u_re, u_im, plan, D_even, D_odd)
         _half_sums(D_even, plan.basis_even, plan.dbasis_even, ev, dev)   # even in s; its slope odd
         _half_sums(D_odd, plan.basis_odd, plan.dbasis_odd, od, dod)      # odd in s; its slope even
         lo, count = j * m, min(m, n - j * m)
         for t in range(2):
-            for i in range(half):
-                mirror = m - 1 - i                                       # s_mirror = -s_i
-                if i < count:
-                    heights[t, lo + i] = ev[t, i] + od[t, i]
-                    slopes[t, lo + i] = dev[t, i] + dod[t, i]
-                if mirror != i and mirror < count:
-                    heights[t, lo + mirror] = ev[t, i] - od[t, i]
-                    slopes[t, lo + mirror] = dod[t, i] - dev[t, i]
+            for i in range(min(half, count)):
+                heights[t, lo + i] = ev[t, i] + od[t, i]
+                slopes[t, lo + i] = dev[t, i] + dod[t, i]
+            for i in range(max(0, m - count), m // 2):                  # mirror m - 1 - i: s = -s_i
+                heights[t, lo + m - 1 - i] = ev[t, i] - od[t, i]
+                slopes[t, lo + m - 1 - i] = dod[t, i] - dev[t, i]
     return heights, slopes
+
 
 class ISO8608Road(RoadProfile):
     """Random two-track road of an ISO 8608 class (see the module docstring).
