@@ -6,7 +6,7 @@ import pytest
 import scipy.special
 
 from vbi_env.road import BumpRoad, ISO8608Road, SmoothRoad
-from vbi_env.road.iso8608 import TRACK_MODES, bessel_j_table
+from vbi_env.road.iso8608 import TRACK_MODES, _grid_plan, bessel_j_table
 
 SOLVER_DX_M = 0.005          # coupling.system default road_dx_m
 SOLVER_BLOCK = 4096          # coupling.system.ROAD_BLOCK
@@ -30,13 +30,13 @@ def _assert_same_profile(got, heights, slopes):
 
 @pytest.mark.parametrize("tracks", TRACK_MODES)
 def test_solver_grid_matches_plain_cosine_sum(tracks):
-    """150 m at 5 mm (30,000 points per track), n_waves = 200, default band: every third point
-    (153 points per segment, so every position inside a segment is checked)."""
+    """150 m at 5 mm (30,000 points per track), n_waves = 200, default band: 10,000 random grid
+    points (all positions inside the ~150-point segments)."""
     road = ISO8608Road("C", seed=21, tracks=tracks)
     x0, n = -60.0, 30_000
     got = road.sample_grid(x0, SOLVER_DX_M, n)
     assert got.heights_m.shape == got.slopes.shape == (2, n)
-    pick = np.arange(0, n, 3)
+    pick = np.sort(np.random.default_rng(1).choice(n, 10_000, replace=False))
     ref_h, ref_s = _plain_cosine_sum(road, x0 + SOLVER_DX_M * pick)
     _assert_same_profile(got._replace(heights_m=got.heights_m[:, pick], slopes=got.slopes[:, pick]), ref_h, ref_s)
     if tracks == "identical":
@@ -93,7 +93,8 @@ def test_short_empty_and_coarse_grids():
     road = ISO8608Road("B", seed=1)
     empty = road.sample_grid(0.0, SOLVER_DX_M, 0)
     assert empty.heights_m.shape == empty.slopes.shape == (2, 0)
-    for n in (1, 2, 152, 153, 154):                        # around one segment (153 points at 5 mm)
+    m = _grid_plan(2.0 * np.pi * road.frequencies_cpm, SOLVER_DX_M).points_per_segment
+    for n in (1, 2, m - 1, m, m + 1, 3 * m + 7):           # around whole segments
         got = road.sample_grid(1.234, SOLVER_DX_M, n)
         _assert_same_profile(got, *_plain_cosine_sum(road, 1.234 + SOLVER_DX_M * np.arange(n)))
     coarse = road.sample_grid(-5.0, 0.2, 50)              # too few points per segment: height / slope

@@ -71,7 +71,7 @@ so ``r(x) = sum_p D_jp T_p(s)`` with the real ``D_jp = sum_k eps_p J_p(w_k h)
 Re(i^p c_k e^{i w_k X_j})``: one real product per wave and term, because
 ``i^p J_p`` is real or imaginary.  ``|T_p| <= 1`` and ``|J_p| <= 1``, so unlike
 a Taylor series the terms never grow: ``w h`` can be large (``max(w) h`` ~ 24,
-``m`` = 153 at dx = 5 mm) and wave ``k`` only needs the ~``w_k h + 10 (w_k h)^(1/3)``
+``m`` ~ 155 at dx = 5 mm) and wave ``k`` only needs the ~``w_k h + 10 (w_k h)^(1/3)``
 terms down to 1e-17 of its amplitude (low-frequency waves a handful).  The
 segment phases ``e^{i w X_j}`` are rotated from segment to segment
 (``e^{i w m dx}``) and recomputed exactly every :data:`_ANCHOR` segments; the
