@@ -107,10 +107,15 @@ def test_short_empty_and_coarse_grids():
 
 def test_base_profiles_sample_grid_is_height_and_slope():
     x = -1.0 + 0.01 * np.arange(400)
-    for road in (SmoothRoad(), BumpRoad([(0.5, 1.0, 0.02)], base=ISO8608Road("A", seed=2))):
-        got = road.sample_grid(-1.0, 0.01, 400)
-        np.testing.assert_array_equal(got.heights_m, np.stack([road.height(x, 0), road.height(x, 1)]))
-        np.testing.assert_array_equal(got.slopes, np.stack([road.slope(x, 0), road.slope(x, 1)]))
+    smooth = SmoothRoad().sample_grid(-1.0, 0.01, 400)
+    np.testing.assert_array_equal(smooth.heights_m, 0.0)
+    # bumps on an ISO road: the base road's fast grid path plus the bumps' closed form
+    road = BumpRoad([(0.5, 1.0, 0.02)], base=ISO8608Road("A", seed=2))
+    got = road.sample_grid(-1.0, 0.01, 400)
+    h = np.stack([road.height(x, 0), road.height(x, 1)])
+    sl = np.stack([road.slope(x, 0), road.slope(x, 1)])
+    np.testing.assert_allclose(got.heights_m, h, rtol=0, atol=1e-10 * np.abs(h).max())
+    np.testing.assert_allclose(got.slopes, sl, rtol=0, atol=1e-10 * np.abs(sl).max())
 
 
 def test_bessel_table_matches_scipy():

@@ -119,7 +119,7 @@ def assemble(scenarios: list[Scenario], bridge=None, vehicles=None, travel_margi
     extends the sampled road beyond the nominal travel (closed-loop control).
     """
     sc0 = scenarios[0]
-    bridge = bridge or build_bridge(sc0.bridge, sc0.base_dir)
+    bridge = bridge or shared_bridge(sc0)
     vehicles = vehicles or vehicle_models(sc0)
     for sc in scenarios:
         warn_speed(sc, vehicles)

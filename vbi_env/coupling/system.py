@@ -316,11 +316,12 @@ def road_samples(road: RoadProfile, k_lo: int, n: int, dx_m: float, blocks: dict
     for blk in range(first, last + 1):
         key = (dx_m, blk)
         if key not in blocks:
-            x = (blk * ROAD_BLOCK + np.arange(ROAD_BLOCK)) * dx_m
-            if road.x_range_m is not None:
-                x = np.clip(x, *road.x_range_m)
-            blocks[key] = (np.stack([road.height(x, 0), road.height(x, 1)]),
-                           np.stack([road.slope(x, 0), road.slope(x, 1)]))
+            if road.x_range_m is None:
+                blocks[key] = tuple(road.sample_grid(blk * ROAD_BLOCK * dx_m, dx_m, ROAD_BLOCK))
+            else:           # measured profiles: held constant beyond their range
+                x = np.clip((blk * ROAD_BLOCK + np.arange(ROAD_BLOCK)) * dx_m, *road.x_range_m)
+                blocks[key] = (np.stack([road.height(x, 0), road.height(x, 1)]),
+                               np.stack([road.slope(x, 0), road.slope(x, 1)]))
         h, sl = blocks[key]
         lo = max(k_lo, blk * ROAD_BLOCK)
         hi = min(k_lo + n, (blk + 1) * ROAD_BLOCK)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ScenarioError
-from .base import RoadProfile
+from .base import GridSamples, RoadProfile
 
 
 def per_track(fn, x_m, track) -> np.ndarray:
@@ -106,6 +106,12 @@ class BumpRoad(RoadProfile):
 
     def slope(self, x_m, track) -> np.ndarray:
         return self.base.slope(x_m, track) + per_track(lambda x, t: self._sum("slope", x), x_m, track)
+
+    def sample_grid(self, x0_m: float, dx_m: float, n: int) -> GridSamples:
+        """The base road's grid samples (its fast path) plus the bumps."""
+        base = self.base.sample_grid(x0_m, dx_m, n)
+        x = x0_m + dx_m * np.arange(n)
+        return GridSamples(base.heights_m + self._sum("height", x), base.slopes + self._sum("slope", x))
 
     def __repr__(self) -> str:
         return f"BumpRoad({list(self.bumps)!r}, base={self.base!r})"
