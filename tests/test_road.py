@@ -272,9 +272,9 @@ def test_build_road_variants(tmp_path):
     ({"profile": "iso8608", "class": "B", "file": "x.csv"}, "road.file"),
     ({"profile": "smooth", "class": "B"}, "road.class"),
     ({"profile": "csv"}, "road.file"),
-    ({"bumps": [{"x": 0.0, "length": 1.0}]}, "road.bumps[0].height"),
-    ({"bumps": [{"x": 0.0, "length": -1.0, "height": 0.01}]}, "road.bumps[0].length"),
-    ({"bumps": [{"x": 0.0, "length": 1.0, "height": 0.01, "width": 3}]}, "road.bumps[0].width"),
+    ({"bumps": [{"x": 0.0, "length": 1.0}]}, "road.bumps.0.height"),
+    ({"bumps": [{"x": 0.0, "length": -1.0, "height": 0.01}]}, "road.bumps.0.length"),
+    ({"bumps": [{"x": 0.0, "length": 1.0, "height": 0.01, "width": 3}]}, "road.bumps.0.width"),
 ])
 def test_build_road_errors_name_the_key(tmp_path, cfg, key):
     with pytest.raises(ScenarioError, match=key.replace("[", r"\[").replace("]", r"\]")):

@@ -26,7 +26,7 @@ def test_all_shipped_scenarios_load():
 
 def test_unknown_key_names_key_and_line(tmp_path):
     text = BASE.read_text().replace("dt = 0.001", "dt = 0.001\nfoo = 3")
-    with pytest.raises(ScenarioError, match=r"solver\.foo.*line \d+"):
+    with pytest.raises(ScenarioError, match=r"s\.toml:13: solver\.foo: unknown key"):
         vbi_env.load_scenario(write(tmp_path, text))
 
 

@@ -9,26 +9,29 @@ its line in the file; bad values raise :class:`~vbi_env.errors.ScenarioError`.
 from __future__ import annotations
 
 import copy
-import math
 import pathlib
-import re
 import tomllib
 import warnings
 from dataclasses import dataclass, field
 
+from .bridge import check_bridge_config
 from .bridge.base import EFFECT_KINDS
 from .errors import ScenarioError
+from .road import parse_road
 from .tomlio import read_toml
+from .validation import NO_ORIGINS, Origins, Table, Where, choice, inside, mapping, string
 
 TOP_KEYS = {"name", "free_vibration", "bridge", "road", "solver", "vehicles", "search", "effects", "description"}
-ROAD_KEYS = {"profile", "class", "seed", "tracks", "file", "approach_length", "bumps", "n_waves", "track_spacing",
-             "band"}
 SOLVER_KEYS = {"dt", "contact", "friction", "friction_velocity", "n_iter"}
 VEHICLE_COMMON = {"type", "speed_kmh", "speed_mps", "entry_time", "direction", "lateral_position"}
 EFFECT_KEYS = {"name", "kind", "x", "y"}
 SEARCH_KEYS = {"objective", "effects", "params", "reference_static"}
 PARAM_KEYS = {"key", "low", "high"}
 OBJECTIVES = ("daf", "peak")
+BRIDGE_MODELS = ("beam", "plate", "modal")
+CONTACTS = ("unilateral", "bilateral")
+FRICTIONS = ("smooth", "none")
+MAX_DT_S = 0.05             # s; 0.001 s is typical
 
 
 @dataclass(frozen=True)
@@ -82,50 +85,7 @@ class Scenario:
     vehicles: tuple
     effects: tuple          # tuple of dicts (name, kind, x, y); empty = defaults
     search: SearchSpec
-
-
-# ------------------------------------------------------------------- helpers
-def _line_of(text: str | None, key: str) -> str:
-    if not text:
-        return ""
-    pat = re.compile(rf"^\s*\"?{re.escape(key)}\"?\s*=", re.M)
-    m = pat.search(text)
-    return f" (line {text.count(chr(10), 0, m.start()) + 1})" if m else ""
-
-
-def _check_keys(table: dict, allowed: set, where: str, text: str | None):
-    for key in table:
-        if key not in allowed:
-            raise ScenarioError(f"unknown key '{where}{key}'{_line_of(text, key)}")
-
-
-def _number(value, where: str, *, positive=False, nonneg=False, integer=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{where} = {value!r} must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ScenarioError(f"{where} = {value!r} must be finite")
-    if positive and v <= 0:
-        raise ScenarioError(f"{where} = {value!r} must be positive")
-    if nonneg and v < 0:
-        raise ScenarioError(f"{where} = {value!r} must not be negative")
-    if integer:
-        if v != int(v):
-            raise ScenarioError(f"{where} = {value!r} must be an integer")
-        return int(v)
-    return v
-
-
-def _table(value, where: str) -> dict:
-    if not isinstance(value, dict):
-        raise ScenarioError(f"{where} must be a table")
-    return value
-
-
-def _array_of_tables(value, where: str) -> list:
-    if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
-        raise ScenarioError(f"{where} must be an array of tables ([[{where}]])")
-    return value
+    origins: Origins = field(default=NO_ORIGINS, compare=False, repr=False)   # file:line of each key
 
 
 # --------------------------------------------------------------- overrides
@@ -150,6 +110,8 @@ def set_key(raw: dict, dotted: str, value) -> None:
             except (ValueError, IndexError):
                 raise ScenarioError(f"--set {dotted}: no list element {part!r}") from None
             continue
+        if not isinstance(node, dict):
+            raise ScenarioError(f"--set {dotted}: {'.'.join(parts[:i]) or dotted!r} is not a table")
         if part not in node:
             node[part] = [] if nxt.isdigit() else {}
         node = node[part]
@@ -170,7 +132,7 @@ def get_key(raw: dict, dotted: str):
     for part in dotted.split("."):
         try:
             node = node[int(part)] if isinstance(node, list) else node[part]
-        except (KeyError, IndexError, ValueError):
+        except (KeyError, IndexError, ValueError, TypeError):
             raise ScenarioError(f"scenario has no key {dotted!r}") from None
     return node
 
@@ -179,7 +141,8 @@ def with_overrides(sc: "Scenario", overrides: dict) -> "Scenario":
     """A new scenario with dotted-key overrides ``{"vehicles.0.speed_kmh": 80}``."""
     raw = copy.deepcopy(sc.raw)
     apply_overrides(raw, overrides)
-    return scenario_from_dict(raw, base_dir=sc.base_dir, source=sc.source)
+    return scenario_from_dict(raw, base_dir=sc.base_dir, source=sc.source,
+                              origins=sc.origins.overridden(overrides or {}))
 
 
 def apply_overrides(raw: dict, overrides: dict) -> None:
@@ -213,124 +176,135 @@ def load_scenario(path, overrides: dict | None = None) -> Scenario:
     path = pathlib.Path(path)
     raw, text = read_toml(path, "scenario file")
     apply_overrides(raw, overrides)
-    return scenario_from_dict(raw, base_dir=path.parent, source=path, text=text)
+    origins = Origins.from_toml(path, text).overridden(overrides or {})
+    return scenario_from_dict(raw, base_dir=path.parent, source=path, origins=origins)
 
 
-def _resolve_bridge(raw_bridge: dict, base_dir: pathlib.Path) -> dict:
+def resolve_bridge(raw_bridge: dict, base_dir: pathlib.Path, origins: Origins = NO_ORIGINS) -> tuple[dict, Origins]:
     """Inline bridge keys merged over a bridge file (``file = ...``) for
-    beam/plate bridges; ``modal`` keeps ``file`` (its data file)."""
-    cfg = dict(raw_bridge)
+    beam/plate bridges; ``modal`` keeps ``file`` (its data file).  Returns the
+    merged table and the origins of its keys (inline keys win)."""
+    w = Where("bridge", origins)
+    cfg = dict(mapping(w, raw_bridge))
     if cfg.get("model") == "modal" or "file" not in cfg:
-        return cfg
-    data, _ = read_toml(base_dir / cfg.pop("file"), "bridge.file")
-    data = data.get("bridge", data)
+        return cfg, origins
+    file = string(w.at("file"), cfg.pop("file"))
+    path = pathlib.Path(base_dir) / file
+    data, text = read_toml(path, "bridge.file")
+    file_origins = Origins.from_toml(path, text, prefix="bridge")
+    if "bridge" in data:
+        data = mapping(Where("bridge", file_origins), data["bridge"])
+        file_origins = Origins.from_toml(path, text)
     data.update(cfg)
-    return data
+    return data, file_origins.over(origins)
 
 
-def scenario_from_dict(raw: dict, base_dir=".", source=None, text: str | None = None) -> Scenario:
-    """Validate a scenario mapping (as read from TOML)."""
+def scenario_from_dict(raw: dict, base_dir=".", source=None, text: str | None = None,
+                       origins: Origins | None = None) -> Scenario:
+    """Validate a scenario mapping (as read from TOML; ``text`` or ``origins``
+    give the file lines for messages)."""
     raw = copy.deepcopy(raw)
     base_dir = pathlib.Path(base_dir)
-    _check_keys(raw, TOP_KEYS, "", text)
-    name = str(raw.get("name", source.stem if source else "scenario"))
-    free_vib = _number(raw.get("free_vibration", 1.0), "free_vibration", nonneg=True)
+    if origins is None:
+        origins = Origins.from_toml(source or "", text) if text else Origins(str(source or ""))
+    top = Table(raw, Where("", origins), TOP_KEYS)
+    name = top.string("name", source.stem if source else "scenario")
+    top.string("description", "", nonempty=False)
+    free_vib = top.number("free_vibration", 1.0, ge=0.0)
+    bridge, origins, deck = _parse_bridge(raw, base_dir, origins)
+    road_table = Table(raw, Where("", origins)).table("road", default={})
+    road = dict(road_table.data)
+    approach = road_table.number("approach_length", 50.0, ge=0.0)
+    road.pop("approach_length", None)
+    spec = parse_road(road, road_table.where)
+    if deck is not None:
+        _warn_unreached_bumps(spec.bumps, road_table.where.at("bumps"), approach, deck[0])
+    top = Table(raw, Where("", origins))
+    solver = top.table("solver", SOLVER_KEYS, default={})
+    dt = solver.number("dt", 0.001, gt=0.0, le=MAX_DT_S)
+    contact = solver.choice("contact", CONTACTS, "unilateral")
+    friction = solver.choice("friction", FRICTIONS, "smooth")
+    v_reg = solver.number("friction_velocity", 0.01, gt=0.0)
+    n_iter = solver.integer("n_iter", 3, ge=1)
+    vehicles = _parse_vehicles(top)
+    effects = _parse_effects(top, deck)
+    search = _parse_search(top, [e["name"] for e in effects])
+    return Scenario(name, raw, base_dir, pathlib.Path(source) if source else None, free_vib, bridge, road,
+                    approach, dt, contact, friction, v_reg, n_iter, tuple(vehicles), tuple(effects), search,
+                    origins)
 
-    bridge = _table(raw.get("bridge"), "bridge") if "bridge" in raw else None
-    if bridge is None:
-        raise ScenarioError("the scenario has no [bridge] table")
-    bridge = _resolve_bridge(bridge, base_dir)
-    model = bridge.get("model", "beam")
-    if model not in ("beam", "plate", "modal"):
-        raise ScenarioError(f"bridge.model = {model!r} must be 'beam', 'plate' or 'modal'")
-    bridge.setdefault("model", model)
 
-    road = dict(_table(raw.get("road", {}), "road"))
-    _check_keys(road, ROAD_KEYS, "road.", text)
-    approach = _number(road.pop("approach_length", 50.0), "road.approach_length", nonneg=True)
-    for i, bump in enumerate(_array_of_tables(road.get("bumps", []), "road.bumps")):
-        _check_keys(bump, {"x", "length", "height"}, f"road.bumps.{i}.", text)
+def _parse_bridge(raw: dict, base_dir: pathlib.Path, origins: Origins):
+    """The merged, checked ``[bridge]`` table, the origins of its keys and the
+    deck ``(length_m, width_m)`` (None for modal data, read when built)."""
+    if "bridge" not in raw:
+        raise Where("bridge", origins).missing("a [bridge] table")
+    bridge, origins = resolve_bridge(raw["bridge"], base_dir, origins)
+    w = Where("bridge", origins)
+    bridge["model"] = choice(w.at("model"), bridge.get("model", "beam"), BRIDGE_MODELS)
+    return bridge, origins, check_bridge_config(bridge, w)
 
-    solver = _table(raw.get("solver", {}), "solver")
-    _check_keys(solver, SOLVER_KEYS, "solver.", text)
-    dt = _number(solver.get("dt", 0.001), "solver.dt", positive=True)
-    if dt > 0.05:
-        raise ScenarioError(f"solver.dt = {dt} s is too large (at most 0.05 s; 0.001 s is typical)")
-    contact = solver.get("contact", "unilateral")
-    if contact not in ("unilateral", "bilateral"):
-        raise ScenarioError(f"solver.contact = {contact!r} must be 'unilateral' or 'bilateral'")
-    friction = solver.get("friction", "smooth")
-    if friction not in ("smooth", "none"):
-        raise ScenarioError(f"solver.friction = {friction!r} must be 'smooth' or 'none'")
-    v_reg = _number(solver.get("friction_velocity", 0.01), "solver.friction_velocity", positive=True)
-    n_iter = _number(solver.get("n_iter", 3), "solver.n_iter", integer=True, positive=True)
 
+def _warn_unreached_bumps(bumps, w: Where, approach_m: float, length_m: float) -> None:
+    """Warn for a bump that lies entirely beyond both approaches (no vehicle starts before it)."""
+    lo, hi = -approach_m, length_m + approach_m
+    for i, b in enumerate(bumps):
+        if b.x_m + b.length_m < lo or b.x_m > hi:
+            w.at(i).warn(f"the bump at x = {b.x_m:g} .. {b.x_m + b.length_m:g} m lies outside the travelled road "
+                         f"[{lo:g}, {hi:g}] m (approach starts and the deck); it may never be reached")
+
+
+def _parse_vehicles(top: Table) -> list:
+    tables = top.tables("vehicles")
+    if not tables:
+        raise top.where.at("vehicles").missing("at least one [[vehicles]] table")
     vehicles = []
-    vlist = _array_of_tables(raw.get("vehicles", []), "vehicles")
-    if not vlist:
-        raise ScenarioError("the scenario has no [[vehicles]]")
-    for i, v in enumerate(vlist):
-        where = f"vehicles.{i}"
-        if "type" not in v:
-            raise ScenarioError(f"{where}.type is missing")
+    for v in tables:
         if ("speed_kmh" in v) == ("speed_mps" in v):
-            raise ScenarioError(f"{where}: give exactly one of speed_kmh or speed_mps")
-        speed = (_number(v["speed_kmh"], f"{where}.speed_kmh") / 3.6 if "speed_kmh" in v
-                 else _number(v["speed_mps"], f"{where}.speed_mps"))
-        if speed <= 0:
-            shown = v.get("speed_kmh", v.get("speed_mps"))
-            key = "speed_kmh" if "speed_kmh" in v else "speed_mps"
-            raise ScenarioError(f"{where}.{key} = {shown} must be positive")
-        direction = _number(v.get("direction", 1), f"{where}.direction", integer=True)
-        if direction not in (1, -1):
-            raise ScenarioError(f"{where}.direction = {direction} must be +1 or -1")
-        lat = v.get("lateral_position")
-        lat = None if lat is None else _number(lat, f"{where}.lateral_position")
-        params = {k: val for k, val in v.items() if k not in VEHICLE_COMMON}
-        vehicles.append(VehicleSpec(str(v["type"]), speed, _number(v.get("entry_time", 0.0), f"{where}.entry_time"),
-                                    direction, lat, params))
+            raise v.where.problem("give exactly one of speed_kmh or speed_mps")
+        speed = v.number("speed_kmh", gt=0.0) / 3.6 if "speed_kmh" in v else v.number("speed_mps", gt=0.0)
+        lat = v.number("lateral_position", None)
+        params = {k: val for k, val in v.data.items() if k not in VEHICLE_COMMON}
+        vehicles.append(VehicleSpec(v.string("type"), speed, v.number("entry_time", 0.0, ge=0.0),
+                                    v.choice("direction", (1, -1), 1), lat, params))
+    return vehicles
 
+
+def _parse_effects(top: Table, deck) -> list:
     effects = []
-    for i, e in enumerate(_array_of_tables(raw.get("effects", []), "effects")):
-        _check_keys(e, EFFECT_KEYS, f"effects.{i}.", text)
-        if e.get("kind") not in EFFECT_KINDS:
-            raise ScenarioError(f"effects.{i}.kind = {e.get('kind')!r} must be one of {', '.join(EFFECT_KINDS)}")
-        if "x" not in e:
-            raise ScenarioError(f"effects.{i}.x is missing")
-        effects.append({"name": str(e.get("name", f"{e['kind']}_{i}")), "kind": e["kind"],
-                        "x": _number(e["x"], f"effects.{i}.x"), "y": _number(e.get("y", 0.0), f"effects.{i}.y")})
+    for i, e in enumerate(top.tables("effects", EFFECT_KEYS)):
+        kind = e.choice("kind", EFFECT_KINDS)
+        x, y = e.number("x"), e.number("y", 0.0)
+        if deck is not None:
+            inside(e.where.at("x"), x, 0.0, deck[0], "on the deck, 0 <= x <= length")
+            inside(e.where.at("y"), y, 0.0, deck[1], "on the deck, 0 <= y <= width")
+        effects.append({"name": e.string("name", f"{kind}_{i}"), "kind": kind, "x": x, "y": y})
     names = [e["name"] for e in effects]
     if len(set(names)) != len(names):
-        raise ScenarioError("effects.*.name must be unique")
-
-    search = _parse_search(raw.get("search"), text, names)
-    return Scenario(name, raw, base_dir, pathlib.Path(source) if source else None, free_vib, bridge, road,
-                    approach, dt, contact, friction, v_reg, n_iter, tuple(vehicles), tuple(effects), search)
+        dup = next(n for n in names if names.count(n) > 1)
+        raise top.where.at("effects").problem(f"effect names must be unique ({dup!r} is repeated)")
+    return effects
 
 
-def _parse_search(table, text, effect_names) -> SearchSpec:
-    if table is None:
+def _parse_search(top: Table, effect_names) -> SearchSpec:
+    if "search" not in top:
         return SearchSpec()
-    table = _table(table, "search")
-    _check_keys(table, SEARCH_KEYS, "search.", text)
-    objective = table.get("objective", "daf")
-    if objective not in OBJECTIVES:
-        raise ScenarioError(f"search.objective = {objective!r} must be 'daf' or 'peak'")
-    effects = tuple(str(e) for e in table.get("effects", ()))
+    table = top.table("search", SEARCH_KEYS)
+    objective = table.choice("objective", OBJECTIVES, "daf")
+    chosen = table.get("effects", [])
+    if not isinstance(chosen, list) or not all(isinstance(n, str) for n in chosen):
+        raise table.where.at("effects").error(chosen, "a list of effect names")
     params = []
-    for i, p in enumerate(_array_of_tables(table.get("params", []), "search.params")):
-        _check_keys(p, PARAM_KEYS, f"search.params.{i}.", text)
-        if "key" not in p:
-            raise ScenarioError(f"search.params.{i}.key is missing")
-        low = _number(p.get("low"), f"search.params.{i}.low")
-        high = _number(p.get("high"), f"search.params.{i}.high")
+    for p in table.tables("params", PARAM_KEYS):
+        low, high = p.number("low"), p.number("high")
         if not high > low:
-            raise ScenarioError(f"search.params.{i}: high = {high} must exceed low = {low}")
-        params.append(SearchParam(str(p["key"]), low, high))
-    ref = table.get("reference_static")
-    if ref is not None and not isinstance(ref, dict):
-        raise ScenarioError("search.reference_static must be a table effect name -> static extreme")
-    return SearchSpec(objective, effects, tuple(params), ref)
+            raise p.where.at("high").error(high, f"a number > low = {low:g}")
+        params.append(SearchParam(p.string("key"), low, high))
+    ref = None
+    if "reference_static" in table:
+        ref_table = table.table("reference_static")
+        ref = {k: ref_table.number(k) for k in ref_table.data}
+    return SearchSpec(objective, tuple(chosen), tuple(params), ref)
 
 
 def dump_scenario(sc: Scenario, path) -> pathlib.Path:

@@ -24,17 +24,13 @@ import numpy as np
 EFFECT_KINDS = ("deflection", "moment", "shear", "reaction")
 
 
-def modal_options(cfg: dict, default_n_modes: int = 3) -> tuple[int, bool]:
-    """``(n_modes, quasi_static_correction)`` of a ``[bridge]`` table, checked."""
-    from ..errors import ScenarioError
+def modal_options(cfg: dict, default_n_modes: int = 3, w=None) -> tuple[int, bool]:
+    """``(n_modes, quasi_static_correction)`` of a ``[bridge]`` table, checked
+    (``w``: the :class:`~vbi_env.validation.Where` of the table, for messages)."""
+    from ..validation import Table, Where
 
-    n_modes = cfg.get("n_modes", default_n_modes)
-    if not isinstance(n_modes, int) or isinstance(n_modes, bool) or n_modes < 1:
-        raise ScenarioError(f"bridge.n_modes = {n_modes!r} must be a positive integer")
-    qsc = cfg.get("quasi_static_correction", True)
-    if not isinstance(qsc, bool):
-        raise ScenarioError(f"bridge.quasi_static_correction = {qsc!r} must be true or false")
-    return n_modes, qsc
+    b = Table(cfg, w or Where("bridge"))
+    return b.integer("n_modes", default_n_modes, ge=1), b.boolean("quasi_static_correction", True)
 
 
 @dataclass(frozen=True)

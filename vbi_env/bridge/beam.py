@@ -27,13 +27,15 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from ..errors import ScenarioError
+from ..validation import Table, Where, damping_ratios
 from .base import Effect, ModalBridge
 
 BEAM_KEYS = {
     "model", "spans", "EI", "mass_per_length", "width", "damping_ratio", "n_modes",
     "quasi_static_correction", "elements_per_span",
 }
+MAX_MODES = 200                 # modes solved at most
+MAX_ELEMENTS_PER_SPAN = 2000    # dense FE matrices: (2 n_nodes)^2 entries
 
 
 @dataclass(frozen=True)
@@ -104,28 +106,22 @@ class BeamBridge(ModalBridge):
 
     def __init__(self, spans_m, EI_Nm2, mass_per_length_kg_per_m, n_modes=3, damping_ratio=0.02,
                  width_m=10.0, quasi_static_correction=True, elements_per_span=60):
-        spans = np.atleast_1d(np.asarray(spans_m, dtype=float))
-        if spans.size == 0 or np.any(spans <= 0):
-            raise ScenarioError(f"bridge.spans must be positive lengths, got {list(spans)}")
-        if EI_Nm2 <= 0 or mass_per_length_kg_per_m <= 0:
-            raise ScenarioError("bridge.EI and bridge.mass_per_length must be positive")
+        c = parse_beam_config(dict(
+            spans=np.atleast_1d(np.asarray(spans_m, dtype=float)).tolist(), EI=EI_Nm2,
+            mass_per_length=mass_per_length_kg_per_m, n_modes=n_modes, damping_ratio=damping_ratio,
+            width=width_m, quasi_static_correction=quasi_static_correction, elements_per_span=elements_per_span))
+        spans = np.asarray(c.spans_m)
         self.spans_m = spans
-        self.EI = float(EI_Nm2)
-        self.mass_per_length = float(mass_per_length_kg_per_m)
-        self.length_m = float(spans.sum())
-        self.width_m = float(width_m)
-        self.quasi_static_correction = bool(quasi_static_correction)
+        self.EI = c.EI_Nm2
+        self.mass_per_length = c.mass_per_length_kg_per_m
+        self.length_m = c.length_m
+        self.width_m = c.width_m
+        self.quasi_static_correction = c.quasi_static_correction
         self.supports_x_m = tuple(float(v) for v in np.concatenate([[0.0], np.cumsum(spans)]))
-        self._mesh = self._build_mesh(int(elements_per_span))
+        self._mesh = self._build_mesh(c.elements_per_span)
         self._K, self._M = self._assemble()
-        n_free = self._mesh.free_dofs.size
-        if not 1 <= int(n_modes) <= min(n_free, 200):
-            raise ScenarioError(f"bridge.n_modes = {n_modes} must be between 1 and {min(n_free, 200)}")
-        self._solve_modes(int(n_modes))
-        zeta = np.broadcast_to(np.asarray(damping_ratio, dtype=float), (self.n_modes,)).copy()
-        if np.any(zeta < 0) or np.any(zeta >= 1):
-            raise ScenarioError(f"bridge.damping_ratio must be in [0, 1), got {damping_ratio}")
-        self.damping_ratio = zeta
+        self._solve_modes(c.n_modes)
+        self.damping_ratio = np.array(c.damping_ratio)
         Kff = self._K[np.ix_(self._mesh.free_dofs, self._mesh.free_dofs)]
         self._compliance = scipy.linalg.inv(Kff)
         self._compliance = 0.5 * (self._compliance + self._compliance.T)
@@ -247,17 +243,42 @@ class BeamBridge(ModalBridge):
         return d
 
 
+@dataclass(frozen=True)
+class BeamConfig:
+    """The checked ``[bridge]`` keys of ``model = "beam"`` (SI units)."""
+
+    spans_m: tuple
+    EI_Nm2: float
+    mass_per_length_kg_per_m: float
+    n_modes: int
+    damping_ratio: tuple
+    width_m: float
+    quasi_static_correction: bool
+    elements_per_span: int
+
+    @property
+    def length_m(self) -> float:
+        return float(sum(self.spans_m))
+
+
+def parse_beam_config(cfg: dict, w: Where | None = None) -> BeamConfig:
+    """Check a ``[bridge]`` table of ``model = "beam"``; ScenarioError names the key."""
+    b = Table(cfg, w or Where("bridge"), BEAM_KEYS)
+    spans = b.numbers("spans", scalar_ok=True, gt=0.0)
+    per_span = b.integer("elements_per_span", 60, ge=1, le=MAX_ELEMENTS_PER_SPAN)
+    n_free = 2 * (len(spans) * per_span + 1) - (len(spans) + 1)
+    n_modes = b.integer("n_modes", 3, ge=1, le=min(n_free, MAX_MODES))
+    return BeamConfig(
+        spans_m=spans, EI_Nm2=b.number("EI", gt=0.0), mass_per_length_kg_per_m=b.number("mass_per_length", gt=0.0),
+        n_modes=n_modes, damping_ratio=damping_ratios(b.where.at("damping_ratio"), b.get("damping_ratio", 0.02),
+                                                      n_modes),
+        width_m=b.number("width", 10.0, gt=0.0), quasi_static_correction=b.boolean("quasi_static_correction", True),
+        elements_per_span=per_span)
+
+
 def build_beam_bridge(cfg: dict) -> BeamBridge:
     """Build a :class:`BeamBridge` from a scenario's ``[bridge]`` table."""
-    unknown = set(cfg) - BEAM_KEYS
-    if unknown:
-        raise ScenarioError(f"unknown key bridge.{sorted(unknown)[0]} for model = 'beam'")
-    for key in ("spans", "EI", "mass_per_length"):
-        if key not in cfg:
-            raise ScenarioError(f"bridge.{key} is required for model = 'beam'")
-    return BeamBridge(
-        spans_m=cfg["spans"], EI_Nm2=float(cfg["EI"]), mass_per_length_kg_per_m=float(cfg["mass_per_length"]),
-        n_modes=int(cfg.get("n_modes", 3)), damping_ratio=cfg.get("damping_ratio", 0.02),
-        width_m=float(cfg.get("width", 10.0)), quasi_static_correction=bool(cfg.get("quasi_static_correction", True)),
-        elements_per_span=int(cfg.get("elements_per_span", 60)),
-    )
+    c = parse_beam_config(cfg)
+    return BeamBridge(spans_m=c.spans_m, EI_Nm2=c.EI_Nm2, mass_per_length_kg_per_m=c.mass_per_length_kg_per_m,
+                      n_modes=c.n_modes, damping_ratio=list(c.damping_ratio), width_m=c.width_m,
+                      quasi_static_correction=c.quasi_static_correction, elements_per_span=c.elements_per_span)

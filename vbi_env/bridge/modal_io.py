@@ -75,6 +75,7 @@ from scipy.interpolate import CloughTocher2DInterpolator, LinearNDInterpolator, 
 from scipy.spatial import Delaunay
 
 from ..errors import ScenarioError
+from ..validation import Table, Where, choice, damping_ratios, finite_array, inside
 from .base import Effect, EFFECT_KINDS, modal_options, ModalBridge
 from .plate import DEFAULT_DAMPING_RATIO, DEFAULT_N_MODES, damping_array, resolve_data_file
 
@@ -205,6 +206,10 @@ class ModalData:
         for ok, message in checks:
             if not ok:
                 raise ScenarioError(f"modal data: {message}")
+        for name in ("x", "y", "mass", "frequencies_hz", "shapes", "modal_mass", "flexibility",
+                     "effect_influence", "effect_modal", "length", "width", "supports_x"):
+            if getattr(self, name) is not None:
+                finite_array(Where(f"modal data {name}"), getattr(self, name), "finite values")
         order = np.argsort(self.frequencies_hz, kind="stable")
         self.frequencies_hz, self.shapes = self.frequencies_hz[order], self.shapes[:, order]
         if self.modal_mass is None:
@@ -234,8 +239,7 @@ class ModalDataBridge(ModalBridge):
     def __init__(self, data: ModalData, n_modes: int = DEFAULT_N_MODES,
                  damping_ratio=DEFAULT_DAMPING_RATIO, quasi_static_correction: bool = True,
                  interpolation: str = "cubic"):
-        if interpolation not in INTERPOLATIONS:
-            raise ScenarioError(f"bridge.interpolation = {interpolation!r} not one of {INTERPOLATIONS}")
+        choice(Where("bridge.interpolation"), interpolation, INTERPOLATIONS)
         self.data = data.validate()
         n_modes = min(int(n_modes), data.frequencies_hz.size)
         self.length_m, self.width_m = data.length, data.width
@@ -294,13 +298,21 @@ class ModalDataBridge(ModalBridge):
         rows = self._at(d.flexibility, xp, yp)            # (P, n): I(p, node)
         return self._at(np.ascontiguousarray(rows.T), xs, ys).T
 
+    def _check_on_deck(self, effect: Effect) -> None:
+        """An effect point must lie on the deck ``[0, length] x [0, width]``."""
+        w = Where(f"effect {effect.name!r}")
+        inside(w.at("x"), effect.x_m, 0.0, self.length_m, "on the deck, 0 <= x <= length")
+        inside(w.at("y"), effect.y_m, 0.0, self.width_m, "on the deck, 0 <= y <= width")
+
     def influence(self, effect: Effect, x_m, y_m) -> np.ndarray:
+        self._check_on_deck(effect)
         if effect.kind == "deflection":
             return self.flexibility([effect.x_m], [effect.y_m], x_m, y_m)[0]
         k = self._record(effect)
         return self._at(self.data.effect_influence[k][:, None], x_m, y_m)[..., 0]
 
     def modal_effect(self, effect: Effect) -> np.ndarray:
+        self._check_on_deck(effect)
         if effect.kind == "deflection":
             return self.mode_shapes(effect.x_m, effect.y_m)
         k = self._record(effect)
@@ -410,6 +422,18 @@ def read_modal_data(path: pathlib.Path) -> ModalData:
     raise ScenarioError(f"modal data {path}: need an .npz file or a folder of CSV files")
 
 
+def parse_modal_config(cfg: dict, w: Where | None = None) -> dict:
+    """Check a ``[bridge]`` table of ``model = "modal"`` -> the keywords of
+    :class:`ModalDataBridge` plus ``file``.  The damping list's length is
+    checked against the modes in the file when it is read."""
+    b = Table(cfg, w or Where("bridge"), MODAL_KEYS)
+    n_modes, qsc = modal_options(cfg, DEFAULT_N_MODES, b.where)
+    damping = b.get("damping_ratio", DEFAULT_DAMPING_RATIO)
+    damping_ratios(b.where.at("damping_ratio"), damping, 1)
+    return {"file": b.string("file"), "n_modes": n_modes, "quasi_static_correction": qsc,
+            "damping_ratio": damping, "interpolation": b.choice("interpolation", INTERPOLATIONS, "cubic")}
+
+
 def load_modal_bridge(cfg: dict, base_dir) -> ModalDataBridge:
     """Build a :class:`ModalDataBridge` from a scenario's ``[bridge]`` table.
 
@@ -417,16 +441,9 @@ def load_modal_bridge(cfg: dict, base_dir) -> ModalDataBridge:
     ``damping_ratio``, ``n_modes``, ``quasi_static_correction``,
     ``interpolation`` ("cubic" | "linear").
     """
-    for key in cfg:
-        if key not in MODAL_KEYS:
-            raise ScenarioError(f"unknown key bridge.{key}")
-    if "file" not in cfg:
-        raise ScenarioError("bridge.file missing (model = 'modal' needs an .npz or CSV folder)")
-    n_modes, qsc = modal_options(cfg, DEFAULT_N_MODES)
-    data = read_modal_data(resolve_data_file(str(cfg["file"]), pathlib.Path(base_dir)))
-    return ModalDataBridge(data, n_modes=n_modes, quasi_static_correction=qsc,
-                           damping_ratio=cfg.get("damping_ratio", DEFAULT_DAMPING_RATIO),
-                           interpolation=cfg.get("interpolation", "cubic"))
+    options = parse_modal_config(cfg)
+    data = read_modal_data(resolve_data_file(options.pop("file"), pathlib.Path(base_dir)))
+    return ModalDataBridge(data, **options)
 
 
 # ================================================================= export

@@ -95,7 +95,6 @@ import math
 import os
 import pathlib
 import tempfile
-import tomllib
 import warnings
 import zipfile
 from dataclasses import asdict, dataclass
@@ -105,6 +104,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 from ..errors import ScenarioError
+from ..tomlio import read_toml
+from ..validation import (Origins, Table, Where, check_keys, damping_ratios, inside, mapping,
+                          string)
 from .base import Effect, modal_options, ModalBridge
 
 #: Bump when the cached content or its meaning changes.
@@ -703,27 +705,10 @@ def _trapezoid_weights(lines: np.ndarray) -> np.ndarray:
 
 def damping_array(damping_ratio, n_modes: int) -> np.ndarray:
     """Damping ratio per mode from a scalar or a sequence (>= n_modes long)."""
-    z = np.atleast_1d(np.asarray(damping_ratio, dtype=float))
-    if z.size == 1:
-        z = np.full(n_modes, z[0])
-    if z.size < n_modes or np.any(z < 0) or np.any(z >= 1):
-        raise ScenarioError(f"bridge.damping_ratio = {damping_ratio!r}: need one value in [0, 1) "
-                            f"or one per mode ({n_modes})")
-    return z[:n_modes].copy()
+    return np.array(damping_ratios(Where("bridge.damping_ratio"), damping_ratio, n_modes))
 
 
 # ============================================================ scenario input
-def _key_line(path: pathlib.Path, key: str) -> str:
-    """``" (file:line)"`` of the first ``key =`` in a TOML file, or ``""``."""
-    try:
-        for no, line in enumerate(path.read_text().splitlines(), start=1):
-            if line.strip().startswith(f"{key} ") or line.strip().startswith(f"{key}="):
-                return f" ({path}:{no})"
-    except OSError:
-        pass
-    return f" ({path})"
-
-
 def resolve_data_file(name: str, base_dir: pathlib.Path) -> pathlib.Path:
     """A ``file = ...`` path: relative to ``base_dir``, else to the package's
     ``vbi_env/data`` folder (so ``"bridges/asvej.toml"`` always resolves)."""
@@ -743,93 +728,47 @@ def merge_bridge_file(cfg: dict, base_dir: pathlib.Path) -> dict:
     """
     if "file" not in cfg:
         return dict(cfg)
-    path = resolve_data_file(str(cfg["file"]), base_dir)
-    try:
-        data = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ScenarioError(f"bridge.file {path}: {exc}") from None
+    path = resolve_data_file(string(Where("bridge.file"), cfg["file"]), base_dir)
+    data, text = read_toml(path, "bridge.file")
+    prefix = "" if set(data) == {"bridge"} else "bridge"
+    w = Where("bridge", Origins.from_toml(path, text, prefix=prefix))
     if set(data) == {"bridge"}:          # keys given as a [bridge] table
-        data = data["bridge"]
-    for key in data:
-        if key not in PLATE_KEYS - {"file"}:
-            raise ScenarioError(f"unknown bridge key {key!r}{_key_line(path, key)}")
+        data = mapping(w, data["bridge"])
+    check_keys(w, data, PLATE_KEYS - {"file"})
     return {**data, **{k: v for k, v in cfg.items() if k != "file"}}
 
 
-def _number(cfg: dict, key: str, where: str = "bridge", positive: bool = True) -> float:
-    if key not in cfg:
-        raise ScenarioError(f"{where}.{key} missing")
-    value = cfg[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ScenarioError(f"{where}.{key} = {value!r} is not a number")
-    if positive and value <= 0:
-        raise ScenarioError(f"{where}.{key} = {value!r} must be > 0")
-    return float(value)
+def _on_deck(t: Table, geom: dict) -> tuple[float, float]:
+    """``(x, y)`` of a column / point support, strictly inside the deck along x."""
+    x, y = t.number("x"), t.number("y")
+    if not 0.0 < x < geom["length"]:
+        raise t.where.at("x").error(x, f"a number in (0, {geom['length']:g}) (the deck interior)")
+    inside(t.where.at("y"), y, 0.0, geom["width"], "on the deck, 0 <= y <= width")
+    return x, y
 
 
-def _check_keys(table: dict, allowed: set, where: str) -> None:
-    for key in table:
-        if key not in allowed:
-            raise ScenarioError(f"unknown key {where}.{key}")
+def _parse_column(c: Table, geom: dict) -> Column:
+    x, y = _on_deck(c, geom)
+    bx, by = c.numbers("section", length=2, gt=0.0)
+    return Column(x, y, c.number("height", gt=0.0), bx, by, c.number("E", gt=0.0),
+                  c.number("density", geom["density"], gt=0.0))
 
 
-def _inside(where: str, x: float, y: float, length: float, width: float) -> None:
-    if not (0.0 < x < length and 0.0 <= y <= width):
-        raise ScenarioError(f"{where} at ({x}, {y}) is not on the deck interior "
-                            f"(0 < x < {length}, 0 <= y <= {width})")
-
-
-def _parse_column(c, k: int, geom: dict) -> Column:
-    where = f"bridge.columns[{k}]"
-    if not isinstance(c, dict):
-        raise ScenarioError(f"{where} must be a table")
-    _check_keys(c, COLUMN_KEYS, where)
-    section = c.get("section")
-    if (not isinstance(section, (list, tuple)) or len(section) != 2
-            or not all(isinstance(s, (int, float)) and s > 0 for s in section)):
-        raise ScenarioError(f"{where}.section = {section!r}: need [bx, by] > 0 (m)")
-    col = Column(_number(c, "x", where, False), _number(c, "y", where, False),
-                 _number(c, "height", where), float(section[0]), float(section[1]),
-                 _number(c, "E", where),
-                 _number(c, "density", where) if "density" in c else geom["density"])
-    _inside(where, col.x, col.y, geom["length"], geom["width"])
-    return col
-
-
-def _parse_point(p, k: int, geom: dict) -> tuple[float, float]:
-    where = f"bridge.point_supports[{k}]"
-    if not isinstance(p, dict):
-        raise ScenarioError(f"{where} must be a table")
-    _check_keys(p, POINT_SUPPORT_KEYS, where)
-    x, y = _number(p, "x", where, False), _number(p, "y", where, False)
-    _inside(where, x, y, geom["length"], geom["width"])
-    return (x, y)
-
-
-def parse_plate_config(cfg: dict) -> tuple[PlateGeometry, dict]:
+def parse_plate_config(cfg: dict, w: Where | None = None) -> tuple[PlateGeometry, dict]:
     """Validate merged plate keys -> ``(PlateGeometry, options)`` where options
     holds ``n_modes``, ``damping_ratio`` and ``quasi_static_correction``."""
-    _check_keys(cfg, PLATE_KEYS, "bridge")
-    if cfg.get("model", "plate") != "plate":
-        raise ScenarioError(f"bridge.model = {cfg['model']!r} is not 'plate'")
-    geom = {k: _number(cfg, k) for k in ("length", "width", "thickness", "E", "density")}
-    nu = _number(cfg, "nu", positive=False)
-    if not 0.0 <= nu < 0.5:
-        raise ScenarioError(f"bridge.nu = {nu} must be in [0, 0.5)")
-    mesh = cfg.get("mesh", [45, 8])
-    if (not isinstance(mesh, (list, tuple)) or len(mesh) != 2
-            or not all(isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in mesh)):
-        raise ScenarioError(f"bridge.mesh = {mesh!r}: need [nx, ny], positive integers")
-    edges = cfg.get("edges", "ends")
-    if edges not in EDGE_KINDS:
-        raise ScenarioError(f"bridge.edges = {edges!r} not one of {EDGE_KINDS}")
-    columns = tuple(_parse_column(c, k, geom) for k, c in enumerate(cfg.get("columns", [])))
-    points = tuple(_parse_point(p, k, geom) for k, p in enumerate(cfg.get("point_supports", [])))
-    n_modes, qsc = modal_options(cfg, DEFAULT_N_MODES)
-    geometry = PlateGeometry(nu=nu, mesh=(int(mesh[0]), int(mesh[1])), edges=edges,
-                             columns=columns, point_supports=points, **geom)
-    options = {"n_modes": n_modes, "quasi_static_correction": qsc,
-               "damping_ratio": cfg.get("damping_ratio", DEFAULT_DAMPING_RATIO)}
+    b = Table(cfg, w or Where("bridge"), PLATE_KEYS)
+    b.choice("model", ("plate",), "plate")
+    geom = {k: b.number(k, gt=0.0) for k in ("length", "width", "thickness", "E", "density")}
+    nu = b.number("nu", ge=0.0, lt=0.5)
+    mesh = b.integers("mesh", (45, 8), length=2, ge=1)
+    edges = b.choice("edges", EDGE_KINDS, "ends")
+    columns = tuple(_parse_column(c, geom) for c in b.tables("columns", COLUMN_KEYS))
+    points = tuple(_on_deck(p, geom) for p in b.tables("point_supports", POINT_SUPPORT_KEYS))
+    n_modes, qsc = modal_options(cfg, DEFAULT_N_MODES, b.where)
+    geometry = PlateGeometry(nu=nu, mesh=mesh, edges=edges, columns=columns, point_supports=points, **geom)
+    damping = damping_ratios(b.where.at("damping_ratio"), b.get("damping_ratio", DEFAULT_DAMPING_RATIO), n_modes)
+    options = {"n_modes": n_modes, "quasi_static_correction": qsc, "damping_ratio": damping}
     return geometry, options
 
 

@@ -22,13 +22,15 @@
 from __future__ import annotations
 
 import pathlib
+from dataclasses import dataclass
 
-from ..errors import ScenarioError
+from ..validation import Table, Where
 from .base import RoadProfile
 from .iso8608 import CLASS_GD_N0_M3, TRACK_MODES, ISO8608Road
 from .profiles import Bump, BumpRoad, CSVRoad, SmoothRoad
 
-__all__ = ["RoadProfile", "SmoothRoad", "Bump", "BumpRoad", "CSVRoad", "ISO8608Road", "build_road"]
+__all__ = ["RoadProfile", "SmoothRoad", "Bump", "BumpRoad", "CSVRoad", "ISO8608Road", "RoadSpec", "parse_road",
+           "build_road"]
 
 _IGNORED = {"approach_length"}
 _PROFILE_KEYS = {
@@ -40,89 +42,65 @@ _ALL_PROFILE_KEYS = set().union(*_PROFILE_KEYS.values())
 _BUMP_KEYS = ("x", "length", "height")
 
 
-def _number(table: dict, key: str, where: str, default=None) -> float:
-    value = table.get(key, default)
-    if value is None:
-        raise ScenarioError(f"missing required key '{where}.{key}'")
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"'{where}.{key}' must be a number, got {value!r}")
-    return float(value)
+@dataclass(frozen=True)
+class RoadSpec:
+    """A checked ``[road]`` table: the profile, its options and the bumps."""
+
+    profile: str
+    options: dict        # iso8608: ISO8608Road keywords; csv: {"file": str}
+    bumps: tuple         # of Bump
 
 
-def _integer(table: dict, key: str, default: int) -> int:
-    value = table.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ScenarioError(f"'road.{key}' must be an integer, got {value!r}")
-    return value
-
-
-def _check_keys(cfg: dict, profile: str) -> None:
-    for key in cfg:
-        if key in _IGNORED or key in ("profile", "bumps") or key in _PROFILE_KEYS[profile]:
+def _check_keys(road: Table, profile: str) -> None:
+    allowed = {"profile", "bumps"} | _IGNORED | _PROFILE_KEYS[profile]
+    for key in road.data:
+        if key in allowed:
             continue
         if key in _ALL_PROFILE_KEYS:
             users = [p for p, keys in _PROFILE_KEYS.items() if key in keys]
-            raise ScenarioError(f"'road.{key}' is only used with profile = {users[0]!r} (profile is {profile!r})")
-        allowed = sorted({"profile", "bumps"} | _IGNORED | _PROFILE_KEYS[profile])
-        raise ScenarioError(f"unknown key 'road.{key}' (allowed with profile = {profile!r}: {', '.join(allowed)})")
+            raise road.where.at(key).problem(f"only used with profile = {users[0]!r} (profile is {profile!r})")
+        raise road.where.at(key).unknown(allowed)
 
 
-def _iso_road(cfg: dict) -> ISO8608Road:
-    if "class" not in cfg:
-        raise ScenarioError("missing required key 'road.class' for profile = 'iso8608' "
-                            f"(one of {', '.join(CLASS_GD_N0_M3)})")
-    road_class, tracks = cfg["class"], cfg.get("tracks", "coherent")
-    if road_class not in CLASS_GD_N0_M3:
-        raise ScenarioError(f"'road.class' = {road_class!r} must be one of {', '.join(CLASS_GD_N0_M3)}")
-    if tracks not in TRACK_MODES:
-        raise ScenarioError(f"'road.tracks' = {tracks!r} must be one of {', '.join(TRACK_MODES)}")
-    band = cfg.get("band", [0.01, 10.0])
-    if not isinstance(band, list) or len(band) != 2:
-        raise ScenarioError(f"'road.band' must be [n_min, n_max] in cycles/m, got {band!r}")
-    band = [_number({"band": b}, "band", "road") for b in band]
-    return ISO8608Road(road_class=road_class, seed=_integer(cfg, "seed", 0), tracks=tracks,
-                       n_waves=_integer(cfg, "n_waves", 200), band_cpm=tuple(band),
-                       track_spacing_m=_number(cfg, "track_spacing", "road", 1.8))
+def _iso_options(road: Table) -> dict:
+    return dict(road_class=road.choice("class", tuple(CLASS_GD_N0_M3)), seed=road.integer("seed", 0, ge=0),
+                tracks=road.choice("tracks", TRACK_MODES, "coherent"), n_waves=road.integer("n_waves", 200, ge=1),
+                band_cpm=road.numbers("band", (0.01, 10.0), length=2, gt=0.0),
+                track_spacing_m=road.number("track_spacing", 1.8, ge=0.0))
 
 
-def _bumps(cfg: dict) -> list:
-    tables = cfg.get("bumps", [])
-    if not isinstance(tables, list):
-        raise ScenarioError("'road.bumps' must be an array of tables [[road.bumps]]")
-    bumps = []
-    for i, table in enumerate(tables):
-        where = f"road.bumps[{i}]"
-        if not isinstance(table, dict):
-            raise ScenarioError(f"'{where}' must be a table with keys {', '.join(_BUMP_KEYS)}")
-        for key in table:
-            if key not in _BUMP_KEYS:
-                raise ScenarioError(f"unknown key '{where}.{key}' (allowed: {', '.join(_BUMP_KEYS)})")
-        x, length, height = (_number(table, key, where) for key in _BUMP_KEYS)
-        if length <= 0.0:
-            raise ScenarioError(f"'{where}.length' must be > 0, got {length:g}")
-        bumps.append(Bump(x, length, height))
-    return bumps
+def _bumps(road: Table) -> tuple:
+    return tuple(Bump(b.number("x"), b.number("length", gt=0.0), b.number("height"))
+                 for b in road.tables("bumps", _BUMP_KEYS))
+
+
+def parse_road(cfg: dict, w: Where | None = None) -> RoadSpec:
+    """Check a scenario's ``[road]`` table (keys in the module docstring).
+
+    Raises ScenarioError naming the key (and its line, through ``w``) for
+    unknown keys, keys of another profile and bad values.
+    """
+    road = Table(cfg or {}, w or Where("road"))
+    profile = road.choice("profile", tuple(_PROFILE_KEYS), "smooth")
+    _check_keys(road, profile)
+    options = {}
+    if profile == "iso8608":
+        options = _iso_options(road)
+        if not options["band_cpm"][0] < options["band_cpm"][1]:
+            raise road.where.at("band").error(list(options["band_cpm"]), "[n_min, n_max] with n_min < n_max")
+    elif profile == "csv":
+        options = {"file": road.string("file")}
+    return RoadSpec(profile, options, _bumps(road))
 
 
 def build_road(cfg: dict, base_dir: pathlib.Path) -> RoadProfile:
-    """Build the road profile of a scenario's ``[road]`` table (keys in the module docstring).
-
-    Raises ScenarioError naming the key for unknown keys, bad values or a bad file.
-    """
-    cfg = dict(cfg or {})
-    profile = cfg.get("profile", "smooth")
-    if profile not in _PROFILE_KEYS:
-        raise ScenarioError(f"'road.profile' = {profile!r} must be one of {', '.join(_PROFILE_KEYS)}")
-    _check_keys(cfg, profile)
-    if profile == "iso8608":
-        road = _iso_road(cfg)
-    elif profile == "csv":
-        file = cfg.get("file")
-        if not isinstance(file, str) or not file:
-            raise ScenarioError(f"'road.file' must name a CSV file for profile = 'csv', got {file!r}")
-        path = pathlib.Path(file)
+    """Build the road profile of a scenario's ``[road]`` table (see :func:`parse_road`)."""
+    spec = parse_road(cfg)
+    if spec.profile == "iso8608":
+        road = ISO8608Road(**spec.options)
+    elif spec.profile == "csv":
+        path = pathlib.Path(spec.options["file"])
         road = CSVRoad.from_file(path if path.is_absolute() else pathlib.Path(base_dir) / path)
     else:
         road = SmoothRoad()
-    bumps = _bumps(cfg)
-    return BumpRoad(bumps, base=road) if bumps else road
+    return BumpRoad(spec.bumps, base=road) if spec.bumps else road

@@ -64,7 +64,7 @@ import math
 import numpy as np
 import scipy.special
 
-from ..errors import ScenarioError
+from ..validation import Where, choice, integer, number, numbers
 from .base import RoadProfile
 from .profiles import per_track
 
@@ -202,19 +202,15 @@ class ISO8608Road(RoadProfile):
 
     def __init__(self, road_class: str = "B", seed: int = 0, tracks: str = "coherent", n_waves: int = 200,
                  band_cpm: tuple = (0.01, 10.0), track_spacing_m: float = 1.8):
-        if road_class not in CLASS_GD_N0_M3:
-            raise ScenarioError(f"ISO 8608 road class must be one of {', '.join(CLASS_GD_N0_M3)}, got {road_class!r}")
-        if tracks not in TRACK_MODES:
-            raise ScenarioError(f"road tracks must be one of {', '.join(TRACK_MODES)}, got {tracks!r}")
-        if isinstance(n_waves, bool) or not isinstance(n_waves, (int, np.integer)) or n_waves < 1:
-            raise ScenarioError(f"road n_waves must be a positive integer, got {n_waves!r}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ScenarioError(f"road seed must be an integer >= 0, got {seed!r}")
-        n_min, n_max = map(float, band_cpm)
-        if not 0.0 < n_min < n_max < np.inf:
-            raise ScenarioError(f"road frequency band must satisfy 0 < n_min < n_max, got {band_cpm!r}")
-        if not (np.isfinite(track_spacing_m) and track_spacing_m >= 0.0):
-            raise ScenarioError(f"road track spacing must be >= 0, got {track_spacing_m!r}")
+        w = Where("road")
+        choice(w.at("class"), road_class, tuple(CLASS_GD_N0_M3))
+        choice(w.at("tracks"), tracks, TRACK_MODES)
+        integer(w.at("n_waves"), int(n_waves) if isinstance(n_waves, np.integer) else n_waves, ge=1)
+        integer(w.at("seed"), int(seed) if isinstance(seed, np.integer) else seed, ge=0)
+        n_min, n_max = numbers(w.at("band"), list(band_cpm), length=2, gt=0.0)
+        if not n_min < n_max:
+            raise w.at("band").error(list(band_cpm), "[n_min, n_max] with n_min < n_max")
+        number(w.at("track_spacing"), track_spacing_m, ge=0.0)
         self.road_class, self.seed, self.tracks, self.n_waves = road_class, int(seed), tracks, int(n_waves)
         self.band_cpm, self.track_spacing_m = (n_min, n_max), float(track_spacing_m)
         self.gd_n0_m3 = CLASS_GD_N0_M3[road_class]

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ScenarioError
+from ..validation import Where, number
 from .base import RoadProfile
 
 
@@ -62,10 +63,10 @@ class Bump:
     height_m: float
 
     def __post_init__(self):
-        if not (np.isfinite(self.x_m) and np.isfinite(self.height_m) and np.isfinite(self.length_m)):
-            raise ScenarioError(f"bump values must be finite: {self}")
-        if self.length_m <= 0.0:
-            raise ScenarioError(f"bump length must be > 0, got {self.length_m:g} m")
+        w = Where("bump")
+        number(w.at("x"), self.x_m)
+        number(w.at("length"), self.length_m, gt=0.0)
+        number(w.at("height"), self.height_m)
 
     def _phase(self, x: np.ndarray):
         """(inside mask, pi (s2 - x) / (s2 - s1))."""

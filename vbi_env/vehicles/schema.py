@@ -3,89 +3,24 @@
 A vehicle TOML table (already decoded to a ``dict``) becomes a frozen
 :class:`VehicleSpec`: SI units, axles numbered from the front of each module,
 references (suspension / tyre sets, hinge modules) resolved.  Every mistake a
-user can make raises :class:`vbi_env.errors.ScenarioError` naming the key path
-(``modules[1].axles[0].mass``) and the source.
-
-The helpers :func:`check_keys` and :func:`get_number` are also used by
-:mod:`.simple` for the parameters of the simple vehicles.
+user can make raises :class:`vbi_env.errors.ScenarioError` naming the source and
+the dotted key (``modules.1.axles.0.mass``), through :mod:`vbi_env.validation`.
 """
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass
 
 from ..errors import ScenarioError
+from ..validation import Table, check_keys, where
 
-_MISSING = object()
 _NAME_RE = re.compile(r"^[A-Za-z0-9_-]+$")
 
 
-# --------------------------------------------------------------------------- helpers
-def check_keys(table: dict, allowed, where: str, source: str, what: str = "key") -> None:
-    """Raise ScenarioError on the first key of ``table`` not in ``allowed`` (``what`` names it)."""
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{source}: {where or 'top level'} must be a table, got {type(table).__name__}")
-    for key in table:
-        if key not in allowed:
-            path = f"{where}.{key}" if where else key
-            raise ScenarioError(
-                f"{source}: unknown {what} '{path}' (allowed: {', '.join(sorted(allowed))})"
-            )
-
-
-def _entry(table: dict, key: str, where: str, source: str, default):
-    """``(path, value, found)`` of ``table[key]``; a missing key without a
-    default is an error."""
-    path = f"{where}.{key}" if where else key
-    if key in table:
-        return path, table[key], True
-    if default is _MISSING:
-        raise ScenarioError(f"{source}: missing required key '{path}'")
-    return path, default, False
-
-
-def get_number(table: dict, key: str, where: str, source: str, *, default=_MISSING,
-               low: float | None = None, strict: bool = False) -> float:
-    """Read a finite number ``table[key]``, optionally bounded below.
-
-    ``low`` with ``strict=True`` demands ``value > low``, else ``value >= low``.
-    A missing key returns ``default`` or raises if there is none.
-    """
-    path, value, found = _entry(table, key, where, source, default)
-    if not found:
-        return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{source}: '{path}' must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ScenarioError(f"{source}: '{path}' must be finite, got {value!r}")
-    if low is not None and (value <= low if strict else value < low):
-        raise ScenarioError(f"{source}: '{path}' must be {'>' if strict else '>='} {low:g}, got {value:g}")
-    return value
-
-
-def get_string(table: dict, key: str, where: str, source: str, *, default=_MISSING) -> str:
-    """Read a string ``table[key]``."""
-    path, value, found = _entry(table, key, where, source, default)
-    if not found:
-        return value
-    if not isinstance(value, str):
-        raise ScenarioError(f"{source}: '{path}' must be a string, got {value!r}")
-    return value
-
-
-def _get_name(table: dict, key: str, where: str, source: str, **kw) -> str:
-    value = get_string(table, key, where, source, **kw)
+def _get_name(t: Table, key: str) -> str:
+    value = t.string(key)
     if not _NAME_RE.match(value):
-        raise ScenarioError(f"{source}: '{where}.{key}' = {value!r} may only contain letters, digits, '_' and '-'")
-    return value
-
-
-def _get_list(table: dict, key: str, where: str, source: str) -> list:
-    value = table.get(key, [])
-    if not isinstance(value, list):
-        raise ScenarioError(f"{source}: '{where + '.' if where else ''}{key}' must be an array of tables")
+        raise t.where.at(key).error(value, "a name of letters, digits, '_' and '-'")
     return value
 
 
@@ -231,121 +166,101 @@ _AXLE_KEYS = {"solid": _AXLE_COMMON | {"roll_inertia", "spring_track", "tyre_tra
 _HINGE_KEYS = {"name", "front", "rear", "xi_front", "xi_rear"}
 
 
-def _parse_sets(data: dict, key: str, allowed: set, build, source: str) -> dict:
-    table = data.get(key, {})
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{source}: '{key}' must be a table of named parameter sets")
-    sets = {}
-    for set_name, params in table.items():
-        where = f"{key}.{set_name}"
-        check_keys(params, allowed, where, source)
-        sets[set_name] = build(params, where)
-    return sets
+def _parse_sets(top: Table, key: str, allowed: set, build) -> dict:
+    sets = top.table(key, default={})
+    return {name: build(sets.table(name, allowed)) for name in sets.data}
 
 
-def _suspension(params: dict, where: str, source: str) -> SuspensionSpec:
-    return SuspensionSpec(*(get_number(params, k, where, source, low=0.0) for k in ("k_s", "c_s", "F_pull", "F_comp")))
+def _suspension(t: Table) -> SuspensionSpec:
+    return SuspensionSpec(*(t.number(k, ge=0.0) for k in ("k_s", "c_s", "F_pull", "F_comp")))
 
 
-def _tyre(params: dict, where: str, source: str) -> TyreSpec:
-    return TyreSpec(get_number(params, "k_t", where, source, low=0.0, strict=True),
-                    get_number(params, "c_t", where, source, low=0.0))
+def _tyre(t: Table) -> TyreSpec:
+    return TyreSpec(t.number("k_t", gt=0.0), t.number("c_t", ge=0.0))
 
 
 def _side_names(n: int) -> tuple:
     return ("left", "right") if n == 2 else tuple(f"wheel{i + 1}" for i in range(n))
 
 
-def _lookup(sets: dict, table: dict, key: str, where: str, source: str):
-    ref = get_string(table, key, where, source)
+def _lookup(sets: dict, t: Table, key: str):
+    ref = t.string(key)
     if ref not in sets:
         top = "suspensions" if key == "suspension" else "tyres"
-        raise ScenarioError(f"{source}: '{where}.{key}' = {ref!r} is not defined in [{top}] "
-                            f"(defined: {', '.join(sorted(sets)) or 'none'})")
+        raise t.where.at(key).error(ref, f"a set defined in [{top}] (defined: {', '.join(sorted(sets)) or 'none'})")
     return sets[ref]
 
 
-def _axle(table: dict, where: str, susp: dict, tyres: dict, source: str) -> dict:
+def _wheel_etas(t: Table) -> tuple:
+    """Lateral offsets of a wheel line, left (largest) first."""
+    eta = t.get("eta")
+    if eta is None:
+        raise t.where.at("eta").missing("a number or a list of numbers")
+    etas = sorted(t.numbers("eta", scalar_ok=True), reverse=True)
+    if len(set(etas)) != len(etas):
+        raise t.where.at("eta").error(eta, "distinct lateral offsets (two wheels at the same offset)")
+    return tuple(etas)
+
+
+def _axle(t: Table, susp: dict, tyres: dict) -> dict:
     """Parse one axle table into the keyword arguments of AxleSpec (without its name)."""
-    kind = get_string(table, "kind", where, source)
-    if kind not in _AXLE_KEYS:
-        raise ScenarioError(f"{source}: '{where}.kind' = {kind!r} must be 'solid' or 'wheel'")
-    check_keys(table, _AXLE_KEYS[kind], where, source)
+    kind = t.choice("kind", tuple(_AXLE_KEYS))
+    check_keys(t.where, t.data, _AXLE_KEYS[kind])
     if kind == "solid":
-        w1 = get_number(table, "spring_track", where, source, low=0.0)
-        w2 = get_number(table, "tyre_track", where, source, low=0.0)
+        w1, w2 = t.number("spring_track", ge=0.0), t.number("tyre_track", ge=0.0)
         spring_eta, tyre_eta = (w1 / 2, -w1 / 2), (w2 / 2, -w2 / 2)
-        roll = get_number(table, "roll_inertia", where, source, low=0.0, strict=True)
+        roll = t.number("roll_inertia", gt=0.0)
     else:
-        eta = table.get("eta", _MISSING)
-        if eta is _MISSING:
-            raise ScenarioError(f"{source}: missing required key '{where}.eta'")
-        etas = eta if isinstance(eta, list) else [eta]
-        if not etas:
-            raise ScenarioError(f"{source}: '{where}.eta' must list at least one wheel")
-        etas = sorted((get_number({"eta": e}, "eta", where, source) for e in etas), reverse=True)
-        if len(set(etas)) != len(etas):
-            raise ScenarioError(f"{source}: '{where}.eta' has two wheels at the same lateral offset")
-        spring_eta = tyre_eta = tuple(etas)
+        spring_eta = tyre_eta = _wheel_etas(t)
         roll = 0.0
-    static = table.get("static_load_kg")
     return dict(
         kind=kind,
-        xi_m=get_number(table, "xi", where, source),
-        mass_kg=get_number(table, "mass", where, source, low=0.0, strict=True),
+        xi_m=t.number("xi"),
+        mass_kg=t.number("mass", gt=0.0),
         roll_inertia_kgm2=roll,
         spring_eta_m=spring_eta,
         tyre_eta_m=tyre_eta,
         tyre_names=_side_names(len(tyre_eta)),
-        suspension=_lookup(susp, table, "suspension", where, source),
-        tyre=_lookup(tyres, table, "tyre", where, source),
-        group=table.get("group"),
-        static_load_kg=None if static is None else get_number(table, "static_load_kg", where, source, low=0.0),
+        suspension=_lookup(susp, t, "suspension"),
+        tyre=_lookup(tyres, t, "tyre"),
+        group=t.string("group", None),
+        static_load_kg=t.number("static_load_kg", None, ge=0.0),
     )
 
 
-def _module(table: dict, where: str, susp: dict, tyres: dict, source: str) -> ModuleSpec:
-    check_keys(table, _MODULE_KEYS, where, source)
-    name = _get_name(table, "name", where, source)
-    raw = [_axle(a, f"{where}.axles[{i}]", susp, tyres, source)
-           for i, a in enumerate(_get_list(table, "axles", where, source))]
+def _module(t: Table, susp: dict, tyres: dict) -> ModuleSpec:
+    name = _get_name(t, "name")
+    raw = [_axle(a, susp, tyres) for a in t.tables("axles")]
     raw.sort(key=lambda a: -a["xi_m"])  # number axles from the front of the module
     axles = []
     for k, a in enumerate(raw, start=1):
         axle_name = f"{name}/axle{k}"
         group = a.pop("group")
-        if group is not None and not isinstance(group, str):
-            raise ScenarioError(f"{source}: group of {axle_name} must be a string, got {group!r}")
         axles.append(AxleSpec(name=axle_name, group=group or axle_name, **a))
     return ModuleSpec(
         name=name,
-        mass_kg=get_number(table, "mass", where, source, low=0.0, strict=True),
-        pitch_inertia_kgm2=get_number(table, "pitch_inertia", where, source, low=0.0, strict=True),
-        roll_inertia_kgm2=get_number(table, "roll_inertia", where, source, low=0.0, strict=True),
+        mass_kg=t.number("mass", gt=0.0),
+        pitch_inertia_kgm2=t.number("pitch_inertia", gt=0.0),
+        roll_inertia_kgm2=t.number("roll_inertia", gt=0.0),
         axles=tuple(axles),
     )
 
 
-def _hinges(data: dict, index: dict, source: str) -> tuple:
+def _hinges(top: Table, index: dict) -> tuple:
     hinges = []
-    for i, table in enumerate(_get_list(data, "hinges", "", source)):
-        where = f"hinges[{i}]"
-        check_keys(table, _HINGE_KEYS, where, source)
+    for t in top.tables("hinges", _HINGE_KEYS):
         ends = []
         for key in ("front", "rear"):
-            ref = get_string(table, key, where, source)
+            ref = t.string(key)
             if ref not in index:
-                raise ScenarioError(f"{source}: '{where}.{key}' = {ref!r} is not a module "
-                                    f"(modules: {', '.join(index)})")
+                raise t.where.at(key).error(ref, f"a module name (modules: {', '.join(index)})")
             ends.append(index[ref])
         front, rear = ends
         if front == rear:
-            raise ScenarioError(f"{source}: '{where}' joins module {table['front']!r} to itself")
+            raise t.where.problem(f"joins module {t.data['front']!r} to itself")
         hinges.append(HingeSpec(
-            name=get_string(table, "name", where, source, default=f"{table['front']}-{table['rear']}"),
-            front=front, rear=rear,
-            xi_front_m=get_number(table, "xi_front", where, source),
-            xi_rear_m=get_number(table, "xi_rear", where, source),
+            name=t.string("name", f"{t.data['front']}-{t.data['rear']}"),
+            front=front, rear=rear, xi_front_m=t.number("xi_front"), xi_rear_m=t.number("xi_rear"),
         ))
     return tuple(hinges)
 
@@ -384,13 +299,13 @@ def parse_vehicle(data: dict, name: str, source: str | None = None) -> VehicleSp
     ``name``) prefixes error messages.
     """
     source = source or f"vehicle {name!r}"
-    check_keys(data, _TOP_KEYS, "", source)
-    susp = _parse_sets(data, "suspensions", _SUSP_KEYS, lambda p, w: _suspension(p, w, source), source)
-    tyres = _parse_sets(data, "tyres", _TYRE_KEYS, lambda p, w: _tyre(p, w, source), source)
-    mod_tables = _get_list(data, "modules", "", source)
+    top = Table(data, where("", label=source), _TOP_KEYS)
+    susp = _parse_sets(top, "suspensions", _SUSP_KEYS, _suspension)
+    tyres = _parse_sets(top, "tyres", _TYRE_KEYS, _tyre)
+    mod_tables = top.tables("modules", _MODULE_KEYS)
     if not mod_tables:
-        raise ScenarioError(f"{source}: a vehicle needs at least one [[modules]] entry")
-    modules = tuple(_module(t, f"modules[{i}]", susp, tyres, source) for i, t in enumerate(mod_tables))
+        raise top.where.at("modules").missing("at least one [[modules]] entry")
+    modules = tuple(_module(t, susp, tyres) for t in mod_tables)
     index = {}
     for i, m in enumerate(modules):
         if m.name in index:
@@ -398,7 +313,7 @@ def parse_vehicle(data: dict, name: str, source: str | None = None) -> VehicleSp
         index[m.name] = i
     if not any(m.axles for m in modules):
         raise ScenarioError(f"{source}: the vehicle has no axles")
-    hinges = _hinges(data, index, source)
+    hinges = _hinges(top, index)
     _check_chain(modules, hinges, source)
     axles = [a for m in modules for a in m.axles]
     explicit = [a.static_load_kg is not None for a in axles]
@@ -407,9 +322,9 @@ def parse_vehicle(data: dict, name: str, source: str | None = None) -> VehicleSp
         raise ScenarioError(f"{source}: static_load_kg must be given for every axle or for none "
                             f"(missing for {', '.join(missing)})")
     return VehicleSpec(
-        name=get_string(data, "name", "", source, default=name),
-        description=get_string(data, "description", "", source, default=""),
-        max_speed_kmh=get_number(data, "max_speed_kmh", "", source, low=0.0, strict=True),
+        name=top.string("name", name),
+        description=top.string("description", "", nonempty=False),
+        max_speed_kmh=top.number("max_speed_kmh", gt=0.0),
         modules=modules,
         hinges=hinges,
     )

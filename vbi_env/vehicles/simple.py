@@ -39,7 +39,7 @@ import numpy as np
 
 from ..errors import ScenarioError
 from .model import VehicleModel
-from .schema import check_keys, get_number
+from ..validation import REQUIRED, Table, where
 from .static_loads import G_MPS2
 
 DEFAULT_MAX_SPEED_KMH = 1000.0
@@ -88,30 +88,29 @@ def point_vehicle(name: str, masses_kg, spring_B, spring_k, spring_c, wheel_B, t
 
 
 def _params(kind: str, params: dict, allowed: set) -> Callable[..., float]:
-    """Validate the parameter keys and return a reader ``num(key, default=..., low=..., strict=...)``."""
-    source = f"vehicle {kind!r}"
-    check_keys(params, allowed | {"max_speed_kmh"}, "", source, what="parameter")
-    return lambda key, **kw: get_number(params, key, "", source, **kw)
+    """Validate the parameter keys and return a reader ``num(key, default=..., gt=..., ge=...)``."""
+    table = Table(params, where("", label=f"vehicle {kind!r}"), allowed | {"max_speed_kmh"})
+    return lambda key, default=REQUIRED, **bounds: table.number(key, default, **bounds)
 
 
 def _max_speed(num) -> float:
-    return num("max_speed_kmh", default=DEFAULT_MAX_SPEED_KMH, low=0.0, strict=True)
+    return num("max_speed_kmh", default=DEFAULT_MAX_SPEED_KMH, gt=0.0)
 
 
 def moving_force(params: dict) -> VehicleModel:
     """``force``: constant moving force (0 DOF)."""
     num = _params("force", params, {"force"})
-    force = num("force", low=0.0, strict=True)
+    force = num("force", gt=0.0)
     return point_vehicle("force", [], [], [], [], np.zeros((1, 0)), [0.0], [0.0], force, _max_speed(num), [])
 
 
 def moving_mass(params: dict) -> VehicleModel:
     """``mass``: unsprung mass on a stiff penalty contact (1 DOF)."""
     num = _params("mass", params, {"mass", "contact_stiffness", "contact_damping"})
-    mass = num("mass", low=0.0, strict=True)
+    mass = num("mass", gt=0.0)
     k_default, c_default = penalty_contact(mass)
-    k = num("contact_stiffness", default=k_default, low=0.0, strict=True)
-    c = num("contact_damping", default=c_default, low=0.0)
+    k = num("contact_stiffness", default=k_default, gt=0.0)
+    c = num("contact_damping", default=c_default, ge=0.0)
     return point_vehicle("mass", [mass], [], [], [], [[1.0]], [k], [c], mass * G_MPS2, _max_speed(num),
                          ["mass/heave"])
 
@@ -120,17 +119,17 @@ def sprung_mass(params: dict) -> VehicleModel:
     """``sprung-mass``: body on spring + dashpot, massless (1 DOF) or massive wheel (2 DOF)."""
     num = _params("sprung-mass", params,
                   {"mass", "stiffness", "damping", "wheel_mass", "tyre_stiffness", "tyre_damping"})
-    mass = num("mass", low=0.0, strict=True)
-    k = num("stiffness", low=0.0, strict=True)
-    c = num("damping", default=0.0, low=0.0)
-    wheel_mass = num("wheel_mass", default=0.0, low=0.0)
+    mass = num("mass", gt=0.0)
+    k = num("stiffness", gt=0.0)
+    c = num("damping", default=0.0, ge=0.0)
+    wheel_mass = num("wheel_mass", default=0.0, ge=0.0)
     v_max = _max_speed(num)
     if wheel_mass == 0.0:
         return point_vehicle("sprung-mass", [mass], [], [], [], [[1.0]], [k], [c], mass * G_MPS2, v_max,
                              ["body/heave"])
     k_default, _ = penalty_contact(wheel_mass)
-    k_t = num("tyre_stiffness", default=k_default, low=0.0, strict=True)
-    c_t = num("tyre_damping", default=0.0, low=0.0)
+    k_t = num("tyre_stiffness", default=k_default, gt=0.0)
+    c_t = num("tyre_damping", default=0.0, ge=0.0)
     return point_vehicle("sprung-mass", [mass, wheel_mass], [[1.0, -1.0]], [k], [c], [[0.0, 1.0]], [k_t], [c_t],
                          (mass + wheel_mass) * G_MPS2, v_max, ["body/heave", "wheel/heave"])
 
