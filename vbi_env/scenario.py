@@ -32,6 +32,10 @@ BRIDGE_MODELS = ("beam", "plate", "modal")
 CONTACTS = ("unilateral", "bilateral")
 FRICTIONS = ("smooth", "none")
 MAX_DT_S = 0.05             # s; 0.001 s is typical
+# Upper bounds that keep one crossing finite (a typo like 1e9 would never end):
+MAX_FREE_VIBRATION_S = 600.0
+MAX_APPROACH_LENGTH_M = 10_000.0
+MAX_ENTRY_TIME_S = 3600.0   # |entry_time|
 
 
 @dataclass(frozen=True)
@@ -210,11 +214,11 @@ def scenario_from_dict(raw: dict, base_dir=".", source=None, text: str | None = 
     top = Table(raw, Where("", origins), TOP_KEYS)
     name = top.string("name", source.stem if source else "scenario")
     top.string("description", "", nonempty=False)
-    free_vib = top.number("free_vibration", 1.0, ge=0.0)
+    free_vib = top.number("free_vibration", 1.0, ge=0.0, le=MAX_FREE_VIBRATION_S)
     bridge, origins, deck = _parse_bridge(raw, base_dir, origins)
     road_table = Table(raw, Where("", origins)).table("road", default={})
     road = dict(road_table.data)
-    approach = road_table.number("approach_length", 50.0, ge=0.0)
+    approach = road_table.number("approach_length", 50.0, ge=0.0, le=MAX_APPROACH_LENGTH_M)
     road.pop("approach_length", None)
     spec = parse_road(road, road_table.where)
     if deck is not None:
@@ -265,7 +269,7 @@ def _parse_vehicles(top: Table) -> list:
         speed = v.number("speed_kmh", gt=0.0) / 3.6 if "speed_kmh" in v else v.number("speed_mps", gt=0.0)
         lat = v.number("lateral_position", None)
         params = {k: val for k, val in v.data.items() if k not in VEHICLE_COMMON}
-        vehicles.append(VehicleSpec(v.string("type"), speed, v.number("entry_time", 0.0, ge=0.0),
+        vehicles.append(VehicleSpec(v.string("type"), speed, v.number("entry_time", 0.0, ge=-MAX_ENTRY_TIME_S, le=MAX_ENTRY_TIME_S),
                                     v.choice("direction", (1, -1), 1), lat, params))
     return vehicles
 

@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Iterable, Mapping
 
+import numpy as np
+
 from .errors import ScenarioError
 
 REQUIRED = object()       # default of a key that must be given
@@ -119,7 +121,7 @@ NO_ORIGINS = Origins()
 
 
 def _short_repr(value) -> str:
-    text = repr(value)
+    text = ("true" if value else "false") if isinstance(value, bool) else repr(value)
     return text if len(text) <= REPR_MAX_CHARS else text[:REPR_MAX_CHARS - 5] + " ...>"
 
 
@@ -190,8 +192,12 @@ class Bounds:
 
 
 def is_number(value) -> bool:
-    """A real number (int or float, not bool), possibly non-finite."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+    """A real number (int or float, numpy's too; not a bool), possibly non-finite."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
 
 
 def number(w: Where, value, **bounds) -> float:
@@ -205,7 +211,7 @@ def number(w: Where, value, **bounds) -> float:
 def integer(w: Where, value, **bounds) -> int:
     """An int (not a bool, not a float) inside ``Bounds(**bounds)``."""
     b = Bounds(**bounds)
-    if not isinstance(value, int) or isinstance(value, bool) or not b.contains(value):
+    if not _is_int(value) or not b.contains(value):
         raise w.error(value, f"an integer{b.describe()}")
     return int(value)
 
@@ -250,9 +256,7 @@ def damping_ratios(w: Where, value, n_modes: int) -> tuple:
     at least ``n_modes`` of them (the first ``n_modes`` are used)."""
     if is_number(value):
         return (number(w, value, ge=0.0, lt=1.0),) * n_modes
-    seq = list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value
-    if isinstance(seq, list):
-        seq = [v.item() if hasattr(v, "item") else v for v in seq]
+    seq = list(value) if isinstance(value, (list, tuple, np.ndarray)) else value
     expected = f"a number in [0, 1) or a list of at least {n_modes} of them (one per mode)"
     if not isinstance(seq, list) or len(seq) < n_modes:
         raise w.error(value, expected)
@@ -265,7 +269,7 @@ def integers(w: Where, value, *, length: int, **bounds) -> tuple:
     """A list of ``length`` ints within bounds."""
     b = Bounds(**bounds)
     if (not isinstance(value, list) or len(value) != length
-            or not all(isinstance(v, int) and not isinstance(v, bool) and b.contains(v) for v in value)):
+            or not all(_is_int(v) and b.contains(v) for v in value)):
         raise w.error(value, f"{length} integers{b.describe()}")
     return tuple(int(v) for v in value)
 
@@ -285,8 +289,6 @@ def check_keys(w: Where, table: dict, allowed) -> None:
 
 def finite_array(w: Where, values, what: str = "finite values"):
     """A float array with no NaN/inf (``w`` names the array, e.g. ``modal data shapes``)."""
-    import numpy as np
-
     a = np.asarray(values, dtype=float)
     bad = ~np.isfinite(a)
     if bad.any():
@@ -298,7 +300,7 @@ def finite_array(w: Where, values, what: str = "finite values"):
 def inside(w: Where, value: float, low: float, high: float, what: str) -> float:
     """A coordinate inside the closed interval ``[low, high]`` (``what`` says which, e.g. ``"on the deck"``)."""
     if not low <= value <= high:
-        raise w.error(value, f"a value in [{low:g}, {high:g}] ({what})")
+        raise w.error(value, f"a number in [{low:g}, {high:g}] ({what})")
     return value
 
 
@@ -368,14 +370,58 @@ class Table:
         return [Table(v, w.at(i), allowed) for i, v in enumerate(value)]
 
 
+# ============================================================ search history
+HISTORY_ROW_NUMBERS = ("objective", "best", "wall_s")
+
+
+def read_search_history(path) -> dict:
+    """Read and check a search's ``history.json`` (:mod:`vbi_env.search.core`).
+
+    A truncated file, another JSON type, or rows missing keys raise one
+    ScenarioError naming the file and what is wrong; the file is never changed.
+    """
+    import json
+    import pathlib
+
+    path = pathlib.Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ScenarioError(f"search history {path} cannot be read: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ScenarioError(f"search history {path} is damaged (not JSON: {exc}); "
+                            "use another --out or restore the file") from None
+    top = Table(data, Where("", Origins(f"search history {path}")))
+    top.string("method")
+    top.integer("seed", ge=0)
+    keys = top.get("keys", [])
+    if not isinstance(keys, list) or not all(isinstance(k, str) for k in keys):
+        raise top.where.at("keys").error(keys, "a list of scenario keys")
+    for row in top.tables("history"):
+        row.integer("crossings", ge=1)
+        for name in HISTORY_ROW_NUMBERS:
+            row.number(name)
+        params = row.table("params")
+        for k in keys:
+            params.number(k)
+        row.table("info", default={})
+    return data
+
+
 # ============================================================ other inputs
-def positive_count(name: str, value, minimum: int = 1) -> int:
-    """A command-line / API count (``--budget``, ``--chunk``, ``num_envs``): an int >= ``minimum``."""
-    return integer(Where(name), value, ge=minimum)
+def env_count(name: str, value, minimum: int = 1) -> int:
+    """An env/API count (``num_envs``): an int >= ``minimum``; ValueError naming the argument."""
+    try:
+        return integer(Where(name), value, ge=minimum)
+    except ScenarioError as exc:
+        raise ValueError(str(exc)) from None
 
 
-def env_number(name: str, value, **bounds) -> float:
-    """A finite env/API argument within bounds; ValueError naming the argument."""
+def env_number(name: str, value, *, optional: bool = False, **bounds) -> float | None:
+    """A finite env/API argument within bounds (None passes if ``optional``);
+    ValueError naming the argument: ``max_accel = nan: expected a number > 0``."""
+    if optional and value is None:
+        return None
     try:
         return number(Where(name), value, **bounds)
     except ScenarioError as exc:
@@ -384,8 +430,6 @@ def env_number(name: str, value, **bounds) -> float:
 
 def env_action(action, shape: tuple):
     """A finite float action array of ``shape``; ValueError otherwise."""
-    import numpy as np
-
     try:
         a = np.asarray(action, dtype=float)
     except (TypeError, ValueError):

@@ -35,6 +35,7 @@ BEAM_KEYS = {
     "quasi_static_correction", "elements_per_span",
 }
 MAX_MODES = 200                 # modes solved at most
+MAX_SPAN_M = 5000.0             # longer than any bridge span (a typo would make a crossing endless)
 MAX_ELEMENTS_PER_SPAN = 2000    # dense FE matrices: (2 n_nodes)^2 entries
 
 
@@ -264,7 +265,7 @@ class BeamConfig:
 def parse_beam_config(cfg: dict, w: Where | None = None) -> BeamConfig:
     """Check a ``[bridge]`` table of ``model = "beam"``; ScenarioError names the key."""
     b = Table(cfg, w or Where("bridge"), BEAM_KEYS)
-    spans = b.numbers("spans", scalar_ok=True, gt=0.0)
+    spans = b.numbers("spans", scalar_ok=True, gt=0.0, le=MAX_SPAN_M)
     per_span = b.integer("elements_per_span", 60, ge=1, le=MAX_ELEMENTS_PER_SPAN)
     n_free = 2 * (len(spans) * per_span + 1) - (len(spans) + 1)
     n_modes = b.integer("n_modes", 3, ge=1, le=min(n_free, MAX_MODES))

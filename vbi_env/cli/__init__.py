@@ -2,25 +2,85 @@
 
 Each sub-command lives in its own module with ``add_parser(subparsers)``; the
 parser's ``func(args)`` returns the ``--json`` object (a dict) and may print
-human-readable text to stderr.  A :class:`~vbi_env.errors.ScenarioError`
-becomes exit status 2 and one line on stderr, never a traceback.
+human-readable text to stderr.
+
+Error contract: bad input (a :class:`~vbi_env.errors.ScenarioError`, a bad
+argument, an unusable file or folder) is exit status 2 and one line on stderr,
+never a traceback.  Any other exception is an internal error: exit status 1
+and a short line pointing to ``--debug``, which re-raises it with its traceback.
+Warnings are one line each (``vbi run: warning: ...``).
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import json
+import math
+import pathlib
 import sys
 import warnings
 
 from ..errors import ScenarioError
+from ..validation import Where, integer, number
 
 COMMANDS = ("run", "vehicle", "validate", "modes", "sweep", "search", "compare", "bench")
+EXIT_INTERNAL, EXIT_USAGE = 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``vbi sweep: error: ...``, exit 2), no usage dump."""
+
+    def error(self, message):
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def count(minimum: int = 1):
+    """argparse ``type=`` of an integer option >= ``minimum`` (``--budget``, ``--chunk``, ``--seed`` ...)."""
+    def parse(text: str) -> int:
+        try:
+            return integer(Where("value"), int(text), ge=minimum)
+        except ValueError:          # not an integer, or out of range (ScenarioError is a ValueError)
+            raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= {minimum}") from None
+    parse.__name__ = "integer"
+    return parse
+
+
+def positive(text: str) -> float:
+    """argparse ``type=`` of a finite number > 0 (``--rtol``)."""
+    try:
+        return number(Where("value"), float(text), gt=0.0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number > 0") from None
+
+
+def output_file(option: str, path) -> pathlib.Path | None:
+    """An output file path: not an existing folder, its folder not a file.  None passes."""
+    if path is None:
+        return None
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise ScenarioError(f"{option} {path}: is a folder, expected a file name")
+    parent = next((p for p in path.parents if p.exists()), None)
+    if parent is not None and not parent.is_dir():
+        raise ScenarioError(f"{option} {path}: {parent} is a file, not a folder")
+    return path
+
+
+def output_dir(option: str, path) -> pathlib.Path | None:
+    """An output folder: absent (it is created) or a folder, never a file.  None passes."""
+    if path is None:
+        return None
+    path = pathlib.Path(path)
+    if path.exists() and not path.is_dir():
+        raise ScenarioError(f"{option} {path}: is a file, expected a folder")
+    return path
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="vbi", description="Vehicle-bridge interaction simulator")
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="vbi", description="Vehicle-bridge interaction simulator")
+    parser.add_argument("--debug", action="store_true",
+                        help="on an internal error (or any error), show the Python traceback")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
         try:
             module = importlib.import_module(f"{__name__}.{name}_cmd")
@@ -46,26 +106,59 @@ def _jsonable(obj):
     if isinstance(obj, np.ndarray):
         return _jsonable(obj.tolist())
     if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, float) and obj != obj:
+        return _jsonable(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
         return None
     return obj
+
+
+def _one_line(text) -> str:
+    return " ".join(str(text).split()) or "(no message)"
+
+
+def _show_warning(command: str):
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"vbi {command}: warning: {_one_line(message)}", file=sys.stderr)
+    return show
+
+
+def _run(args):
+    """``args.func(args)`` with the error contract; returns ``(out, exit status or None)``."""
+    name = f"vbi {args.command}"
+    try:
+        return args.func(args), None
+    except ScenarioError as exc:
+        if args.debug:
+            raise
+        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
+    except OSError as exc:           # an unusable file or folder
+        if args.debug:
+            raise
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"{name}: error: {_one_line(exc.strerror or exc)}{where}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted", file=sys.stderr)
+        return None, 130
+    except Exception as exc:        # noqa: BLE001 - the internal-error line, traceback with --debug
+        if args.debug:
+            raise
+        print(f"{name}: internal error: {type(exc).__name__}: {_one_line(exc)} "
+              f"(run 'vbi --debug {args.command} ...' for the traceback)", file=sys.stderr)
+        return None, EXIT_INTERNAL
+    return None, EXIT_USAGE
 
 
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    warnings.simplefilter("default")
-    try:
-        out = args.func(args)
-    except ScenarioError as exc:
-        print(f"vbi {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"vbi {args.command}: interrupted", file=sys.stderr)
-        return 130
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        warnings.showwarning = _show_warning(args.command)
+        out, status = _run(args)
+    if status is not None:
+        return status
     if getattr(args, "json", False):
-        print(json.dumps(_jsonable(out)))
+        print(json.dumps(_jsonable(out), allow_nan=False))
     code = out.get("_exit", 0) if isinstance(out, dict) else 0
     return int(code)
 

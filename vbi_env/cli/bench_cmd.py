@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sys
 
-from . import add_common
+from . import add_common, count, positive
 
 
 def add_parser(sub):
@@ -15,10 +15,10 @@ def add_parser(sub):
                    help="smoke run: batch sizes 1 and 4, one repeat, reference at rtol 1e-6")
     p.add_argument("--batch-sizes", default=None, metavar="N,N,...",
                    help="batch sizes of the throughput test (default 1,16,64,256)")
-    p.add_argument("--repeats", type=int, default=None, help="repeats of the single-crossing timing (best is kept)")
+    p.add_argument("--repeats", type=count(1), default=None, help="repeats of the single-crossing timing (best is kept)")
     p.add_argument("--no-reference", action="store_true", help="skip the solve_ivp reference")
-    p.add_argument("--rtol", type=float, default=None, help="reference tolerance (default 1e-9)")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--rtol", type=positive, default=None, help="reference tolerance (default 1e-9)")
+    p.add_argument("--workers", type=count(1), default=None,
                    help="also measure N local worker processes on the largest batch")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key")
     add_common(p)
@@ -38,10 +38,6 @@ def run(args) -> dict:
             raise ScenarioError(f"--batch-sizes {args.batch_sizes!r} must be integers separated by commas") from None
         if not sizes or min(sizes) < 1:
             raise ScenarioError(f"--batch-sizes {args.batch_sizes!r} must be positive integers")
-    if args.repeats is not None and args.repeats < 1:
-        raise ScenarioError(f"--repeats {args.repeats} must be at least 1")
-    if args.workers is not None and args.workers < 1:
-        raise ScenarioError(f"--workers {args.workers} must be at least 1")
     if args.scenario is not None:
         import pathlib
 

@@ -3,14 +3,14 @@ search runs (each DIR is a ``vbi search --out`` folder, or a folder holding
 several of them)."""
 from __future__ import annotations
 
-import json
 import pathlib
 import sys
 
 import numpy as np
 
 from ..errors import ScenarioError
-from . import add_common
+from ..validation import read_search_history
+from . import add_common, output_file
 
 
 def add_parser(sub):
@@ -26,11 +26,11 @@ def find_runs(dirs) -> list[dict]:
     runs = []
     for d in dirs:
         d = pathlib.Path(d)
-        if not d.exists():
-            raise ScenarioError(f"no such folder: {d}")
+        if not d.is_dir():
+            raise ScenarioError(f"{d}: {'not a folder' if d.exists() else 'no such folder'}")
         files = [d / "history.json"] if (d / "history.json").is_file() else sorted(d.rglob("history.json"))
         for f in files:
-            data = json.loads(f.read_text(encoding="utf-8"))
+            data = read_search_history(f)
             data["path"] = str(f.parent)
             runs.append(data)
     if not runs:
@@ -69,6 +69,8 @@ def plot(runs: list[dict], path) -> str:
     colors = dict(zip(methods, plt.rcParams["axes.prop_cycle"].by_key()["color"] * 3))
     for m in methods:
         curves = [np.array([h["best"] for h in r["history"]]) for r in runs if r["method"] == m and r["history"]]
+        if not curves:
+            continue
         for c in curves:
             ax.step(np.arange(1, c.size + 1), c, where="post", color=colors[m], alpha=0.3, lw=0.8)
         n = min(c.size for c in curves)
@@ -89,7 +91,13 @@ def plot(runs: list[dict], path) -> str:
     return str(path)
 
 
+def _fmt(value, spec: str) -> str:
+    """``value`` formatted with ``spec``, or ``-`` right-aligned for None (a run without rows)."""
+    return format(value, spec) if value is not None else "-".rjust(int(spec.split(".")[0]))
+
+
 def run(args) -> dict:
+    output_file("--plot", args.plot)
     runs = find_runs(args.dirs)
     out = {"methods": summarize(runs),
            "runs": [{"method": r["method"], "seed": r["seed"], "path": r["path"], "crossings": len(r["history"]),
@@ -99,8 +107,8 @@ def run(args) -> dict:
     if not args.json:
         print(f"{'method':8s} {'runs':>4s} {'best mean':>10s} {'std':>8s} {'max':>8s} {'wall s':>8s}", file=sys.stdout)
         for m, s in out["methods"].items():
-            print(f"{m:8s} {s['runs']:4d} {s['best_mean']:10.4f} {s['best_std']:8.4f} {s['best_max']:8.4f} "
-                  f"{s['wall_s_mean']:8.1f}", file=sys.stdout)
+            print(f"{m:8s} {s['runs']:4d} {_fmt(s['best_mean'], '10.4f')} {_fmt(s['best_std'], '8.4f')} "
+                  f"{_fmt(s['best_max'], '8.4f')} {_fmt(s['wall_s_mean'], '8.1f')}", file=sys.stdout)
         if args.plot:
             print(f"plot: {out['plot']}", file=sys.stdout)
     return out

@@ -2,15 +2,15 @@
 from __future__ import annotations
 
 import pathlib
-from ..errors import ScenarioError
 from ..tomlio import read_toml
-from . import add_common
+from ..validation import Origins, Where
+from . import add_common, count, output_file
 
 
 def add_parser(sub):
     p = sub.add_parser("modes", help="bridge modal analysis")
     p.add_argument("source", help="a scenario TOML or a bridge TOML (e.g. bridges/asvej.toml)")
-    p.add_argument("--n", type=int, default=None, help="number of modes (default: the file's n_modes)")
+    p.add_argument("--n", type=count(1), default=None, help="number of modes (default: the file's n_modes)")
     p.add_argument("--plot", metavar="F.png", help="mode-shape figure of the first modes")
     p.add_argument("--export", metavar="F.npz",
                    help="write the modes as nodal modal data (.npz, or a CSV folder) for model = 'modal'")
@@ -20,21 +20,23 @@ def add_parser(sub):
 
 def load_bridge_cfg(path: pathlib.Path) -> dict:
     """The [bridge] table of a scenario, or a bridge file's table."""
-    raw, _ = read_toml(path, "bridge or scenario file")
-    cfg = raw.get("bridge", raw)
-    from ..scenario import _resolve_bridge
+    raw, text = read_toml(path, "bridge or scenario file")
+    from ..bridge import check_bridge_config
+    from ..scenario import resolve_bridge
 
-    return _resolve_bridge(cfg, path.parent)
+    prefix = "" if "bridge" in raw else "bridge"
+    cfg, origins = resolve_bridge(raw.get("bridge", raw), path.parent, Origins.from_toml(path, text, prefix=prefix))
+    check_bridge_config(cfg, Where("bridge", origins))
+    return cfg
 
 
 def run(args) -> dict:
     from ..bridge import build_bridge
 
     path = pathlib.Path(args.source)
+    output_file("--plot", args.plot)
     cfg = load_bridge_cfg(path)
     if args.n is not None:
-        if args.n < 1:
-            raise ScenarioError(f"--n {args.n} must be at least 1")
         cfg["n_modes"] = args.n
     bridge = build_bridge(cfg, path.parent)
     out = {"frequencies_hz": [float(f) for f in bridge.frequencies_hz],

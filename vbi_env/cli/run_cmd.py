@@ -5,7 +5,7 @@ import sys
 
 from ..errors import ScenarioError
 from ..scenario import load_scenario, parse_value
-from . import add_common
+from . import add_common, output_file
 
 
 def parse_sets(items) -> dict:
@@ -33,6 +33,8 @@ def add_parser(sub):
 def run(args) -> dict:
     from ..simulation import simulate
 
+    output_file("--csv", args.csv)
+    output_file("--record", args.record)
     sc = load_scenario(args.scenario, parse_sets(args.set))
     result = simulate(sc, record_history=bool(args.record or args.csv))
     out = result.to_dict()

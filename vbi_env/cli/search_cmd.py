@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sys
 
-from . import add_common
+from . import add_common, count, output_dir
 from .run_cmd import parse_sets
 
 
@@ -13,13 +13,13 @@ def add_parser(sub):
     p = sub.add_parser("search", help="worst-case scenario search over the scenario's [search] space")
     p.add_argument("scenario")
     p.add_argument("--method", default="random", choices=METHODS)
-    p.add_argument("--budget", type=int, default=32, help="crossings to simulate (default 32)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--budget", type=count(1), default=32, help="crossings to simulate (default 32)")
+    p.add_argument("--seed", type=count(0), default=0)
     p.add_argument("--out", metavar="DIR", default=None,
                    help="output folder (history.csv/json, best.toml); re-running on it resumes")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--workers", type=int, default=None, help="run the crossings in N local processes")
+    p.add_argument("--workers", type=count(1), default=None, help="run the crossings in N local processes")
     p.add_argument("--executor", choices=("inprocess", "process", "ray"), default=None,
                    help="where crossings run (default: in-process batches; --workers N: processes)")
     p.add_argument("--no-record", action="store_true",
@@ -34,6 +34,7 @@ def run(args) -> dict:
 
     from ..executors import make_executor
 
+    output_dir("--out", args.out)
     sc = load_scenario(args.scenario, parse_sets(args.set))
     executor = make_executor(args.executor, args.workers) if (args.executor or args.workers) else None
     try:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 
 from ..scenario import load_scenario
-from . import add_common
+from . import add_common, count, output_file
 from .run_cmd import parse_sets
 
 
@@ -16,9 +16,9 @@ def add_parser(sub):
     p.add_argument("--plot", metavar="F.png", help="plot DAF / peak vs the parameter (2-D: heat map)")
     p.add_argument("--csv", metavar="F.csv", help="write the rows as CSV")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key")
-    p.add_argument("--chunk", type=int, default=64, help="crossings per batched integration (default 64)")
+    p.add_argument("--chunk", type=count(1), default=64, help="crossings per batched integration (default 64)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--workers", type=int, default=None, help="run the crossings in N local processes")
+    p.add_argument("--workers", type=count(1), default=None, help="run the crossings in N local processes")
     p.add_argument("--executor", choices=("inprocess", "process", "ray"), default=None,
                    help="where crossings run (default: in-process batches; --workers N: processes)")
     add_common(p)
@@ -32,6 +32,8 @@ def run(args) -> dict:
     params = [parse_param(t) for t in args.param]
     if not params:
         raise ScenarioError("give at least one --param KEY=START:STOP:N")
+    output_file("--csv", args.csv)
+    output_file("--plot", args.plot)
     sc = load_scenario(args.scenario, parse_sets(args.set))
     from ..executors import make_executor
 

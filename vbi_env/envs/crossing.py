@@ -8,6 +8,7 @@ state and running extremes) and the action mapping; stepping is
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -15,11 +16,34 @@ from gymnasium import spaces
 
 from ..effects.daf import daf as daf_of, nanmax_or_none, peak_ratio, signed_extremes
 from ..scenario import Scenario, load_scenario, with_overrides
+from ..validation import env_action, env_number
 
 EFFECT_BOUND = 10.0         # |effect / reference| bound of the observation
 FORCE_RATIO_BOUND = 10.0    # wheel force / static wheel load bound
 STATE_BOUND = 1e3           # the integrator's divergence limit on |state|
 DAF_GUARD = 0.05            # running DAF counted once |static extreme| >= 5 % of |reference|
+
+
+class _Arguments(NamedTuple):
+    """The checked numeric constructor arguments of :class:`CrossingEnv` (SI units)."""
+
+    control_interval_s: float
+    max_accel_mps2: float
+    v_min_mps: float
+    v_max_mps: float | None
+    time_limit_s: float | None
+    travel_margin_m: float | None
+
+
+def check_arguments(dt_s: float, control_interval, max_accel, v_min_kmh, v_max_kmh, time_limit_s,
+                    travel_margin_m) -> _Arguments:
+    """ValueError naming the first argument out of range (``v_min_kmh = 0: expected a number > 0``)."""
+    v_min = env_number("v_min_kmh", v_min_kmh, gt=0.0)
+    v_max = env_number("v_max_kmh", v_max_kmh, optional=True, gt=v_min)
+    return _Arguments(env_number("control_interval", control_interval, ge=dt_s),
+                      env_number("max_accel", max_accel, gt=0.0), v_min / 3.6, None if v_max is None else v_max / 3.6,
+                      env_number("time_limit_s", time_limit_s, optional=True, gt=0.0),
+                      env_number("travel_margin_m", travel_margin_m, optional=True, ge=0.0))
 
 
 class CrossingEnv(gym.Env):
@@ -101,7 +125,7 @@ class CrossingEnv(gym.Env):
     |--------------------|------------------|---------|----------------------------------------------------|
     | scenario           | Scenario or path | -       | the crossing                                       |
     | overrides          | dict or None     | None    | dotted-key overrides (as ``--set``)                |
-    | control_interval   | float            | 0.1     | s per step (rounded to whole solver steps)         |
+    | control_interval   | float            | 0.1     | s per step (>= solver.dt, rounded to whole solver steps) |
     | max_accel          | float            | 2.0     | m/s^2 for an action of 1                           |
     | v_min_kmh          | float            | 10.0    | lower speed bound                                  |
     | v_max_kmh          | float or None    | None    | upper bound (None: each vehicle type's maximum)    |
@@ -132,6 +156,8 @@ class CrossingEnv(gym.Env):
             sc = with_overrides(scenario, ov) if ov else scenario
         else:
             sc = load_scenario(scenario, ov)
+        args = check_arguments(sc.dt_s, control_interval, max_accel, v_min_kmh, v_max_kmh, time_limit_s,
+                               travel_margin_m)
         self.scenario = sc
         self.objective = sc.search.objective
         self.render_mode = render_mode
@@ -141,12 +167,12 @@ class CrossingEnv(gym.Env):
         self.effects = scenario_effects(sc, self.bridge)
         self.nv = len(self.vehicles)
         self.dt_s = sc.dt_s
-        self.steps_per_action = max(1, int(round(control_interval / sc.dt_s)))
+        self.steps_per_action = max(1, int(round(args.control_interval_s / sc.dt_s)))
         self.control_interval = self.steps_per_action * sc.dt_s
-        self.max_accel = float(max_accel)
-        self.v_min = float(v_min_kmh) / 3.6
+        self.max_accel = args.max_accel_mps2
+        self.v_min = args.v_min_mps
         vmax_types = np.array([m.max_speed_mps for m in self.vehicles], float)
-        self.v_max = vmax_types if v_max_kmh is None else np.minimum(vmax_types, float(v_max_kmh) / 3.6)
+        self.v_max = vmax_types if args.v_max_mps is None else np.minimum(vmax_types, args.v_max_mps)
         self.v_max = np.maximum(self.v_max, self.v_min + 1e-3)
         self.randomize = bool(randomize)
         self.length_m = self.bridge.length_m
@@ -170,10 +196,10 @@ class CrossingEnv(gym.Env):
         spread = float(entries.max() - entries.min())
         s_back = sc.approach_length_m + float(self.v_max.max()) * spread
         slowest = (s_back + self.length_m + float(self.vehicle_length.max())) / self.v_min
-        self.time_limit_s = float(time_limit_s) if time_limit_s is not None else slowest + sc.free_vibration_s + 2.0
+        self.time_limit_s = args.time_limit_s if args.time_limit_s is not None else slowest + sc.free_vibration_s + 2.0
         self.record_path = None if record_path is None else str(record_path)
         self.episode = -1
-        self.travel_margin_m = (float(travel_margin_m) if travel_margin_m is not None
+        self.travel_margin_m = (args.travel_margin_m if args.travel_margin_m is not None
                                 else float(self.v_max.max()) * self.time_limit_s + 10.0)
         s_bound = s_back + self.length_m + float(self.vehicle_length.max()) + self.travel_margin_m
 
@@ -288,7 +314,7 @@ class CrossingEnv(gym.Env):
 
         if self.system is None or self.done:
             raise RuntimeError("call reset() before step() (the episode has ended)")
-        a = np.clip(np.asarray(action, float).reshape(self.nv), -1.0, 1.0) * self.max_accel
+        a = np.clip(env_action(action, (self.nv,)), -1.0, 1.0) * self.max_accel
         _, v = travel_at(self.system.kin, self.t)
         T = self.control_interval
         acc = np.clip(a, (self.v_min - v[0]) / T, (self.v_max - v[0]) / T)

@@ -15,6 +15,7 @@ from gymnasium import spaces
 from ..errors import ScenarioError
 from ..scenario import Scenario, get_key, load_scenario, with_overrides
 from ..simulation import bridge_cache_key
+from ..validation import env_action
 
 DEFAULT_MIN_SPEED_KMH = 10.0
 
@@ -231,6 +232,8 @@ class ScenarioSearchEnv(gym.Env):
 
     def __init__(self, scenario, overrides: dict | None = None, objective: str | None = None,
                  evaluator=None, render_mode=None):
+        if evaluator is not None and not callable(evaluator):
+            raise ValueError(f"evaluator = {evaluator!r}: expected a callable f(X) -> list of info dicts, or None")
         ov = dict(overrides or {})
         if objective is not None:
             ov["search.objective"] = objective
@@ -260,6 +263,6 @@ class ScenarioSearchEnv(gym.Env):
         return self._obs(), {}
 
     def step(self, action):
-        x = self.space.to_physical(action)
+        x = self.space.to_physical(env_action(action, (self.space.dim,)))
         info = self.evaluate(x[None, :])[0]
         return self._obs(), float(info["objective"]), True, False, info

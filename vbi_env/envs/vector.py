@@ -21,6 +21,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from ..validation import env_action, env_count
 from .search import ScenarioSearchEnv
 
 
@@ -38,8 +39,8 @@ class ScenarioSearchVectorEnv(VectorEnv):
                  evaluator=None, env: ScenarioSearchEnv | None = None):
         """``env`` reuses an existing single env (its prepared base scenario
         and evaluator) instead of building one from ``scenario``."""
+        self.num_envs = env_count("num_envs", num_envs)
         self.env = env or ScenarioSearchEnv(scenario, overrides=overrides, objective=objective, evaluator=evaluator)
-        self.num_envs = int(num_envs)
         self.single_action_space = self.env.action_space
         self.single_observation_space = self.env.observation_space
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -58,7 +59,7 @@ class ScenarioSearchVectorEnv(VectorEnv):
         return self._obs(), {}
 
     def step(self, actions):
-        actions = np.asarray(actions, float).reshape(self.num_envs, -1)
+        actions = env_action(actions, (self.num_envs, self.space.dim))
         X = np.stack([self.space.to_physical(a) for a in actions])
         infos_list = self.env.evaluate(X)
         rewards = np.array([i["objective"] for i in infos_list], float)

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..envs.search import BudgetExhausted, SearchSpace, evaluate_params, params_to_scenario, shared_bridges
 from ..scenario import dump_scenario
+from ..validation import read_search_history
 
 
 def _atomic_write(path: pathlib.Path, text: str) -> None:
@@ -80,7 +81,7 @@ class Recorder:
         path = self.out_dir / "history.json"
         if not path.is_file():
             return
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = read_search_history(path)
         if (data.get("method") != self.method or data.get("seed") != self.seed
                 or list(data.get("keys", [])) != list(self.space.keys)):
             raise_from = (f"{path} holds a '{data.get('method')}' search with seed {data.get('seed')} over "
