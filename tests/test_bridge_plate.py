@@ -251,7 +251,7 @@ def test_bad_input_raises_scenario_error(cfg, word):
 
 def test_unknown_key_in_bridge_file_names_file_and_line(tmp_path):
     (tmp_path / "b.toml").write_text('length = 10.0\nwidth = 2.0\nwidht = 3.0\n')
-    with pytest.raises(ScenarioError, match=r"widht.*b\.toml:3"):
+    with pytest.raises(ScenarioError, match=r"b\.toml:3: bridge\.widht: unknown key"):
         build_plate_bridge({"file": "b.toml"}, base_dir=tmp_path)
 
 

@@ -293,7 +293,7 @@ def finite_array(w: Where, values, what: str = "finite values"):
     bad = ~np.isfinite(a)
     if bad.any():
         index = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise w.problem(f"element {index if len(index) > 1 else index[0]} is {a[bad][0]!r}: expected {what}")
+        raise w.problem(f"element {index if len(index) > 1 else index[0]} is {float(a[bad][0])!r}: expected {what}")
     return a
 
 

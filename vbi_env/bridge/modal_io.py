@@ -186,6 +186,10 @@ class ModalData:
 
     def validate(self) -> "ModalData":
         """Check shapes and values; sort modes by frequency.  Raises ScenarioError."""
+        for name in ("x", "y", "mass", "frequencies_hz", "shapes", "modal_mass", "flexibility",
+                     "effect_influence", "effect_modal", "length", "width", "supports_x"):
+            if getattr(self, name) is not None:
+                finite_array(Where(f"modal data {name}"), getattr(self, name), "finite values")
         n = self.x.size
         checks = [
             (self.y.shape == (n,) and self.mass.shape == (n,), "x, y, mass need one value per node"),
@@ -206,10 +210,6 @@ class ModalData:
         for ok, message in checks:
             if not ok:
                 raise ScenarioError(f"modal data: {message}")
-        for name in ("x", "y", "mass", "frequencies_hz", "shapes", "modal_mass", "flexibility",
-                     "effect_influence", "effect_modal", "length", "width", "supports_x"):
-            if getattr(self, name) is not None:
-                finite_array(Where(f"modal data {name}"), getattr(self, name), "finite values")
         order = np.argsort(self.frequencies_hz, kind="stable")
         self.frequencies_hz, self.shapes = self.frequencies_hz[order], self.shapes[:, order]
         if self.modal_mass is None:
