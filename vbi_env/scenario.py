@@ -32,6 +32,8 @@ BRIDGE_MODELS = ("beam", "plate", "modal")
 CONTACTS = ("unilateral", "bilateral")
 FRICTIONS = ("smooth", "none")
 MAX_DT_S = 0.05             # s; 0.001 s is typical
+MIN_DT_S = 1e-5             # s; smaller steps would take hours per crossing
+MIN_SPEED_KMH = 1.0         # slower is not a crossing (and would take hours to simulate)
 # Upper bounds that keep one crossing finite (a typo like 1e9 would never end):
 MAX_FREE_VIBRATION_S = 600.0
 MAX_APPROACH_LENGTH_M = 10_000.0
@@ -225,7 +227,7 @@ def scenario_from_dict(raw: dict, base_dir=".", source=None, text: str | None = 
         _warn_unreached_bumps(spec.bumps, road_table.where.at("bumps"), approach, deck[0])
     top = Table(raw, Where("", origins))
     solver = top.table("solver", SOLVER_KEYS, default={})
-    dt = solver.number("dt", 0.001, gt=0.0, le=MAX_DT_S)
+    dt = solver.number("dt", 0.001, ge=MIN_DT_S, le=MAX_DT_S)
     contact = solver.choice("contact", CONTACTS, "unilateral")
     friction = solver.choice("friction", FRICTIONS, "smooth")
     v_reg = solver.number("friction_velocity", 0.01, gt=0.0)
@@ -266,7 +268,8 @@ def _parse_vehicles(top: Table) -> list:
     for v in tables:
         if ("speed_kmh" in v) == ("speed_mps" in v):
             raise v.where.problem("give exactly one of speed_kmh or speed_mps")
-        speed = v.number("speed_kmh", gt=0.0) / 3.6 if "speed_kmh" in v else v.number("speed_mps", gt=0.0)
+        speed = (v.number("speed_kmh", ge=MIN_SPEED_KMH) / 3.6 if "speed_kmh" in v
+                 else v.number("speed_mps", ge=MIN_SPEED_KMH / 3.6))
         lat = v.number("lateral_position", None)
         params = {k: val for k, val in v.data.items() if k not in VEHICLE_COMMON}
         vehicles.append(VehicleSpec(v.string("type"), speed, v.number("entry_time", 0.0, ge=-MAX_ENTRY_TIME_S, le=MAX_ENTRY_TIME_S),

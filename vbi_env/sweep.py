@@ -19,7 +19,10 @@ import sys
 import numpy as np
 
 from .errors import ScenarioError
-from .scenario import Scenario, load_scenario, with_overrides
+from .scenario import Scenario, load_scenario, parse_value, with_overrides
+from .validation import Where, integer, number
+
+MAX_SWEEP_POINTS = 100_000   # points along one --param axis
 
 __all__ = ["run_sweep", "plot_sweep", "write_sweep_csv", "parse_param", "axle_spacings", "resonance_speeds"]
 
@@ -32,12 +35,10 @@ def parse_param(text: str):
     parts = rng.split(":")
     if len(parts) != 3:
         raise ScenarioError(f"--param {text!r} must be KEY=START:STOP:N")
-    try:
-        start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
-    except ValueError:
-        raise ScenarioError(f"--param {text!r}: START and STOP must be numbers and N an integer") from None
-    if n < 1:
-        raise ScenarioError(f"--param {text!r}: N = {n} must be at least 1")
+    w = Where(f"--param {key.strip()}")
+    start, stop, n = (parse_value(part.strip()) for part in parts)
+    start, stop = number(w.at("START"), start), number(w.at("STOP"), stop)
+    n = integer(w.at("N"), n, ge=1, le=MAX_SWEEP_POINTS)
     return key.strip(), start, stop, n
 
 
