@@ -5,8 +5,8 @@ loader and ``vbi run`` either succeed or fail with one ScenarioError line (exit
 2): never a traceback, never an internal error, never NaN in the JSON.
 
 The example budget is bounded (deterministic examples, no database) so the
-default test run stays short; raise it locally with e.g.
-``HYPOTHESIS_FUZZ_EXAMPLES=2000``.
+default test run stays short; ``HYPOTHESIS_FUZZ_EXAMPLES=2000`` raises it and
+draws random examples (``--hypothesis-seed=N`` to repeat a run).
 """
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ from .test_validation import CASE
 
 BASE = tomllib.loads(CASE)
 SCALE = int(os.environ.get("HYPOTHESIS_FUZZ_EXAMPLES", "0")) or None
-FUZZ = settings(deadline=None, derandomize=True, database=None,
+FUZZ = settings(deadline=None, derandomize=SCALE is None, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 
 

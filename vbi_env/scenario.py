@@ -148,7 +148,7 @@ def with_overrides(sc: "Scenario", overrides: dict) -> "Scenario":
     raw = copy.deepcopy(sc.raw)
     apply_overrides(raw, overrides)
     return scenario_from_dict(raw, base_dir=sc.base_dir, source=sc.source,
-                              origins=sc.origins.overridden(overrides or {}))
+                              origins=sc.origins.overridden(overrides or {}, label="override"))
 
 
 def apply_overrides(raw: dict, overrides: dict) -> None:
@@ -218,14 +218,13 @@ def scenario_from_dict(raw: dict, base_dir=".", source=None, text: str | None = 
     top.string("description", "", nonempty=False)
     free_vib = top.number("free_vibration", 1.0, ge=0.0, le=MAX_FREE_VIBRATION_S)
     bridge, origins, deck = _parse_bridge(raw, base_dir, origins)
-    road_table = Table(raw, Where("", origins)).table("road", default={})
-    road = dict(road_table.data)
+    top = Table(raw, Where("", origins))        # origins now include the bridge file's lines
+    road_table = top.table("road", default={})
     approach = road_table.number("approach_length", 50.0, ge=0.0, le=MAX_APPROACH_LENGTH_M)
-    road.pop("approach_length", None)
+    road = {k: v for k, v in road_table.data.items() if k != "approach_length"}
     spec = parse_road(road, road_table.where)
     if deck is not None:
         _warn_unreached_bumps(spec.bumps, road_table.where.at("bumps"), approach, deck[0])
-    top = Table(raw, Where("", origins))
     solver = top.table("solver", SOLVER_KEYS, default={})
     dt = solver.number("dt", 0.001, ge=MIN_DT_S, le=MAX_DT_S)
     contact = solver.choice("contact", CONTACTS, "unilateral")
@@ -252,7 +251,8 @@ def _parse_bridge(raw: dict, base_dir: pathlib.Path, origins: Origins):
 
 
 def _warn_unreached_bumps(bumps, w: Where, approach_m: float, length_m: float) -> None:
-    """Warn for a bump that lies entirely beyond both approaches (no vehicle starts before it)."""
+    """Warn for a bump entirely outside ``[-approach, length + approach]``, the stretch
+    between the two approach starts (only trailing axles could still touch it)."""
     lo, hi = -approach_m, length_m + approach_m
     for i, b in enumerate(bumps):
         if b.x_m + b.length_m < lo or b.x_m > hi:
@@ -272,8 +272,8 @@ def _parse_vehicles(top: Table) -> list:
                  else v.number("speed_mps", ge=MIN_SPEED_KMH / 3.6))
         lat = v.number("lateral_position", None)
         params = {k: val for k, val in v.data.items() if k not in VEHICLE_COMMON}
-        vehicles.append(VehicleSpec(v.string("type"), speed, v.number("entry_time", 0.0, ge=-MAX_ENTRY_TIME_S, le=MAX_ENTRY_TIME_S),
-                                    v.choice("direction", (1, -1), 1), lat, params))
+        entry = v.number("entry_time", 0.0, ge=-MAX_ENTRY_TIME_S, le=MAX_ENTRY_TIME_S)
+        vehicles.append(VehicleSpec(v.string("type"), speed, entry, v.choice("direction", (1, -1), 1), lat, params))
     return vehicles
 
 
@@ -301,6 +301,9 @@ def _parse_search(top: Table, effect_names) -> SearchSpec:
     chosen = table.get("effects", [])
     if not isinstance(chosen, list) or not all(isinstance(n, str) for n in chosen):
         raise table.where.at("effects").error(chosen, "a list of effect names")
+    unknown = [n for n in chosen if effect_names and n not in effect_names]
+    if unknown:
+        raise table.where.at("effects").error(unknown[0], f"one of the [[effects]] names {', '.join(effect_names)}")
     params = []
     for p in table.tables("params", PARAM_KEYS):
         low, high = p.number("low"), p.number("high")

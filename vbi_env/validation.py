@@ -26,7 +26,6 @@ import math
 import re
 import warnings
 from dataclasses import dataclass, field
-from types import MappingProxyType
 from typing import Any, Iterable, Mapping
 
 import numpy as np
@@ -84,6 +83,7 @@ def toml_key_lines(text: str, prefix: str = "") -> dict[str, int]:
 @dataclass(frozen=True)
 class Origins:
     """Where each dotted key came from: ``"case.toml:7"``, ``"--set"``, ...
+    (a plain dict, so a Scenario holding it pickles for worker processes).
 
     ``locate(key)`` returns the entry of the key or of its nearest ancestor
     (a key missing from a table points at the table), else ``default``.
@@ -95,7 +95,7 @@ class Origins:
     @classmethod
     def from_toml(cls, path, text: str | None, prefix: str = "") -> "Origins":
         lines = toml_key_lines(text, prefix) if text else {}
-        return cls(str(path), MappingProxyType({k: f"{path}:{n}" for k, n in lines.items()}))
+        return cls(str(path), {k: f"{path}:{n}" for k, n in lines.items()})
 
     def locate(self, key: str) -> str:
         while key:
@@ -106,7 +106,7 @@ class Origins:
 
     def over(self, other: "Origins") -> "Origins":
         """These origins with ``other``'s entries winning (``other`` is the layer on top)."""
-        return Origins(other.default or self.default, MappingProxyType({**self.at, **other.at}))
+        return Origins(other.default or self.default, {**self.at, **other.at})
 
     def overridden(self, keys: Iterable[str], label: str = "--set") -> "Origins":
         """Origins after ``--set`` overrides of ``keys``: those keys (and what is below them) point at ``label``."""
@@ -114,7 +114,7 @@ class Origins:
         if not keys:
             return self
         kept = {k: v for k, v in self.at.items() if not any(k == o or k.startswith(o + ".") for o in keys)}
-        return Origins(self.default, MappingProxyType({**kept, **{k: label for k in keys}}))
+        return Origins(self.default, {**kept, **{k: label for k in keys}})
 
 
 NO_ORIGINS = Origins()

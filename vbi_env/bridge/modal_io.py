@@ -415,11 +415,15 @@ def _named_columns(path: pathlib.Path, names) -> np.ndarray:
 def read_modal_data(path: pathlib.Path) -> ModalData:
     """Read an ``.npz`` file or a CSV folder (module docstring)."""
     path = pathlib.Path(path)
-    if path.is_dir():
-        return _read_csv_set(path)
-    if path.suffix == ".npz":
-        return _read_npz(path)
-    raise ScenarioError(f"modal data {path}: need an .npz file or a folder of CSV files")
+    if not path.is_dir() and path.suffix != ".npz":
+        raise ScenarioError(f"modal data {path}: need an .npz file or a folder of CSV files")
+    try:
+        return _read_csv_set(path) if path.is_dir() else _read_npz(path)
+    except ScenarioError:
+        raise
+    except (OSError, KeyError, ValueError, TypeError, UnicodeDecodeError, csv.Error) as exc:
+        # a missing CSV column, text where numbers belong, a binary CSV file ...
+        raise ScenarioError(f"modal data {path}: cannot be read ({type(exc).__name__}: {exc})") from None
 
 
 def parse_modal_config(cfg: dict, w: Where | None = None) -> dict:

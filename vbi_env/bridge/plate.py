@@ -738,6 +738,9 @@ def merge_bridge_file(cfg: dict, base_dir: pathlib.Path) -> dict:
     return {**data, **{k: v for k, v in cfg.items() if k != "file"}}
 
 
+MAX_MESH_PER_AXIS = 1000     # elements along x or y (beyond, the sparse eigensolve runs for hours)
+
+
 def _on_deck(t: Table, geom: dict) -> tuple[float, float]:
     """``(x, y)`` of a column / point support, strictly inside the deck along x."""
     x, y = t.number("x"), t.number("y")
@@ -761,7 +764,7 @@ def parse_plate_config(cfg: dict, w: Where | None = None) -> tuple[PlateGeometry
     b.choice("model", ("plate",), "plate")
     geom = {k: b.number(k, gt=0.0) for k in ("length", "width", "thickness", "E", "density")}
     nu = b.number("nu", ge=0.0, lt=0.5)
-    mesh = b.integers("mesh", (45, 8), length=2, ge=1)
+    mesh = b.integers("mesh", (45, 8), length=2, ge=1, le=MAX_MESH_PER_AXIS)
     edges = b.choice("edges", EDGE_KINDS, "ends")
     columns = tuple(_parse_column(c, geom) for c in b.tables("columns", COLUMN_KEYS))
     points = tuple(_on_deck(p, geom) for p in b.tables("point_supports", POINT_SUPPORT_KEYS))
