@@ -279,8 +279,9 @@ def test_internal_error_exit_1_points_to_debug(case, capsys, monkeypatch):
     status, _, err = run_cli(capsys, "run", case())
     assert status == 1 and len(err) == 1
     assert "internal error: RuntimeError: boom" in err[0] and "--debug" in err[0]
-    with pytest.raises(RuntimeError, match="boom"):
-        main(["--debug", "run", case()])
+    for argv in (["--debug", "run", case()], ["run", case(), "--debug"]):
+        with pytest.raises(RuntimeError, match="boom"):
+            main(argv)
 
 
 def test_subprocess_bad_input_has_no_traceback(case, tmp_path):

@@ -290,10 +290,11 @@ def check_keys(w: Where, table: dict, allowed) -> None:
 def finite_array(w: Where, values, what: str = "finite values"):
     """A float array with no NaN/inf (``w`` names the array, e.g. ``modal data shapes``)."""
     a = np.asarray(values, dtype=float)
-    bad = ~np.isfinite(a)
+    bad = ~np.isfinite(np.atleast_1d(a))
     if bad.any():
         index = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise w.problem(f"element {index if len(index) > 1 else index[0]} is {float(a[bad][0])!r}: expected {what}")
+        at = "" if a.ndim == 0 else f"element {index if len(index) > 1 else index[0]} "
+        raise w.problem(f"{at}is {float(np.atleast_1d(a)[bad][0])!r}: expected {what}")
     return a
 
 
