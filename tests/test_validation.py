@@ -107,6 +107,18 @@ def test_bridge_file_keys_are_located_in_the_bridge_file(case):
                                    'file = "b.toml"\n'))
 
 
+def test_vehicle_parameters_and_vehicle_files_are_located(case, tmp_path):
+    with pytest.raises(ScenarioError, match=r"^case\.toml:23: vehicles\.0\.force = -1\.0: expected a number > 0"):
+        vbi_env.load_scenario(case("force = 100e3", "force = -1.0"))
+    with pytest.raises(ScenarioError, match=r"^case\.toml:24: vehicles\.0\.force: unknown key"):
+        vbi_env.load_scenario(case('type = "force"', 'type = "scania-48t"\nlateral_position = 2.5'))
+    truck = (SCENARIOS.parent / "vbi_env" / "data" / "vehicles" / "scania-48t.toml").read_text()
+    (tmp_path / "truck.toml").write_text(truck.replace("max_speed_kmh = ", "max_speed_kmh = -", 1))
+    line = truck[:truck.index("max_speed_kmh = ")].count("\n") + 1
+    with pytest.raises(ScenarioError, match=rf"truck\.toml:{line}: max_speed_kmh = -\d+\.?\d*: expected a number > 0"):
+        vbi_env.vehicles.load_vehicle("truck.toml", base_dir=tmp_path)
+
+
 # --------------------------------------------------------- beam [bridge] values
 @pytest.mark.parametrize("old, new, expected", [
     ("EI = 8.0e9", "EI = [1, 2]", "bridge.EI = [1, 2]: expected a number > 0"),

@@ -18,6 +18,7 @@ from .bridge import check_bridge_config
 from .bridge.base import EFFECT_KINDS
 from .errors import ScenarioError
 from .road import parse_road
+from .vehicles.simple import BUILDERS as SIMPLE_VEHICLES, build_simple
 from .tomlio import read_toml
 from .validation import NO_ORIGINS, Origins, Table, Where, choice, inside, mapping, string
 
@@ -273,7 +274,12 @@ def _parse_vehicles(top: Table) -> list:
         lat = v.number("lateral_position", None)
         params = {k: val for k, val in v.data.items() if k not in VEHICLE_COMMON}
         entry = v.number("entry_time", 0.0, ge=-MAX_ENTRY_TIME_S, le=MAX_ENTRY_TIME_S)
-        vehicles.append(VehicleSpec(v.string("type"), speed, entry, v.choice("direction", (1, -1), 1), lat, params))
+        kind = v.string("type")
+        if kind in SIMPLE_VEHICLES:        # their parameters sit in this table: check them here, with lines
+            build_simple(kind, params, v.where)
+        elif params:                       # a vehicle file or built-in truck takes no parameters
+            raise v.where.at(next(iter(params))).unknown(VEHICLE_COMMON)
+        vehicles.append(VehicleSpec(kind, speed, entry, v.choice("direction", (1, -1), 1), lat, params))
     return vehicles
 
 

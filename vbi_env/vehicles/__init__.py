@@ -14,7 +14,9 @@ import scipy.linalg
 
 from ..errors import ScenarioError
 from ..tomlio import read_toml
-from .assembly import assemble
+from ..validation import Origins
+from .assembly import assemble, assemble_spec
+from .schema import parse_vehicle
 from .model import VehicleModel
 from .simple import BUILDERS as _SIMPLE, build_simple
 
@@ -33,10 +35,6 @@ def builtin_vehicle_names() -> tuple:
     return _data_file_names() + tuple(_SIMPLE)
 
 
-def _read_toml(path: pathlib.Path) -> dict:
-    return read_toml(path, "vehicle file")[0]
-
-
 def _looks_like_path(type_or_path: str) -> bool:
     return type_or_path.endswith(".toml") or "/" in type_or_path or "\\" in type_or_path
 
@@ -45,7 +43,8 @@ def _load_file(path: pathlib.Path, params: dict | None) -> VehicleModel:
     if params:
         raise ScenarioError(f"vehicle {path.stem!r} takes no parameters (got {', '.join(map(repr, params))}); "
                             "edit its data file instead")
-    return assemble(_read_toml(path), path.stem)
+    data, text = read_toml(path, "vehicle file")
+    return assemble_spec(parse_vehicle(data, path.stem, origins=Origins.from_toml(path, text)))
 
 
 def load_vehicle(type_or_path: str, params: dict | None = None,

@@ -12,7 +12,7 @@ import re
 from dataclasses import dataclass
 
 from ..errors import ScenarioError
-from ..validation import Table, check_keys, where
+from ..validation import Origins, Table, check_keys, where
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9_-]+$")
 
@@ -292,14 +292,15 @@ def _check_chain(modules: tuple, hinges: tuple, source: str) -> None:
         raise ScenarioError(f"{source}: the hinges do not join all modules into one chain")
 
 
-def parse_vehicle(data: dict, name: str, source: str | None = None) -> VehicleSpec:
+def parse_vehicle(data: dict, name: str, source: str | None = None, origins: Origins | None = None) -> VehicleSpec:
     """Validate a decoded vehicle TOML table and return a :class:`VehicleSpec`.
 
     ``name`` is used when the data has no ``name`` key; ``source`` (default
-    ``name``) prefixes error messages.
+    ``name``) prefixes error messages; ``origins`` (the file's lines,
+    :class:`~vbi_env.validation.Origins`) puts ``file:line`` there instead.
     """
-    source = source or f"vehicle {name!r}"
-    top = Table(data, where("", label=source), _TOP_KEYS)
+    source = source or (origins.default if origins else f"vehicle {name!r}")
+    top = Table(data, where("", origins, label=source), _TOP_KEYS)
     susp = _parse_sets(top, "suspensions", _SUSP_KEYS, _suspension)
     tyres = _parse_sets(top, "tyres", _TYRE_KEYS, _tyre)
     mod_tables = top.tables("modules", _MODULE_KEYS)

@@ -38,8 +38,8 @@ from typing import Callable
 import numpy as np
 
 from ..errors import ScenarioError
+from ..validation import REQUIRED, Table, Where, check_keys, where
 from .model import VehicleModel
-from ..validation import REQUIRED, Table, where
 from .static_loads import G_MPS2
 
 DEFAULT_MAX_SPEED_KMH = 1000.0
@@ -87,26 +87,26 @@ def point_vehicle(name: str, masses_kg, spring_B, spring_k, spring_c, wheel_B, t
     )
 
 
-def _params(kind: str, params: dict, allowed: set) -> Callable[..., float]:
+def _params(params: Table, allowed: set) -> Callable[..., float]:
     """Validate the parameter keys and return a reader ``num(key, default=..., gt=..., ge=...)``."""
-    table = Table(params, where("", label=f"vehicle {kind!r}"), allowed | {"max_speed_kmh"})
-    return lambda key, default=REQUIRED, **bounds: table.number(key, default, **bounds)
+    check_keys(params.where, params.data, allowed | {"max_speed_kmh"})
+    return lambda key, default=REQUIRED, **bounds: params.number(key, default, **bounds)
 
 
 def _max_speed(num) -> float:
     return num("max_speed_kmh", default=DEFAULT_MAX_SPEED_KMH, gt=0.0)
 
 
-def moving_force(params: dict) -> VehicleModel:
+def moving_force(params: Table) -> VehicleModel:
     """``force``: constant moving force (0 DOF)."""
-    num = _params("force", params, {"force"})
+    num = _params(params, {"force"})
     force = num("force", gt=0.0)
     return point_vehicle("force", [], [], [], [], np.zeros((1, 0)), [0.0], [0.0], force, _max_speed(num), [])
 
 
-def moving_mass(params: dict) -> VehicleModel:
+def moving_mass(params: Table) -> VehicleModel:
     """``mass``: unsprung mass on a stiff penalty contact (1 DOF)."""
-    num = _params("mass", params, {"mass", "contact_stiffness", "contact_damping"})
+    num = _params(params, {"mass", "contact_stiffness", "contact_damping"})
     mass = num("mass", gt=0.0)
     k_default, c_default = penalty_contact(mass)
     k = num("contact_stiffness", default=k_default, gt=0.0)
@@ -115,10 +115,9 @@ def moving_mass(params: dict) -> VehicleModel:
                          ["mass/heave"])
 
 
-def sprung_mass(params: dict) -> VehicleModel:
+def sprung_mass(params: Table) -> VehicleModel:
     """``sprung-mass``: body on spring + dashpot, massless (1 DOF) or massive wheel (2 DOF)."""
-    num = _params("sprung-mass", params,
-                  {"mass", "stiffness", "damping", "wheel_mass", "tyre_stiffness", "tyre_damping"})
+    num = _params(params, {"mass", "stiffness", "damping", "wheel_mass", "tyre_stiffness", "tyre_damping"})
     mass = num("mass", gt=0.0)
     k = num("stiffness", gt=0.0)
     c = num("damping", default=0.0, ge=0.0)
@@ -135,11 +134,12 @@ def sprung_mass(params: dict) -> VehicleModel:
 
 
 BUILDERS = {"force": moving_force, "mass": moving_mass, "sprung-mass": sprung_mass}
-"""Simple vehicle type name -> builder(params) -> VehicleModel."""
+"""Simple vehicle type name -> builder(params Table) -> VehicleModel."""
 
 
-def build_simple(kind: str, params: dict | None) -> VehicleModel:
-    """Build the simple vehicle ``kind`` ("force" | "mass" | "sprung-mass") from ``params``."""
+def build_simple(kind: str, params: dict | None, w: Where | None = None) -> VehicleModel:
+    """Build the simple vehicle ``kind`` ("force" | "mass" | "sprung-mass") from ``params``
+    (``w``: where the parameters come from, e.g. ``vehicles.0`` of a scenario file)."""
     if kind not in BUILDERS:
         raise ScenarioError(f"unknown simple vehicle type {kind!r} (known: {', '.join(BUILDERS)})")
-    return BUILDERS[kind](dict(params or {}))
+    return BUILDERS[kind](Table(dict(params or {}), w or where("", label=f"vehicle {kind!r}")))
