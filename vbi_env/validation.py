@@ -405,7 +405,7 @@ def read_search_history(path) -> dict:
         params = row.table("params")
         for k in keys:
             params.number(k)
-        row.table("info", default={})
+        row.table("info")
     return data
 
 
