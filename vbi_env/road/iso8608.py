@@ -205,8 +205,8 @@ class ISO8608Road(RoadProfile):
         w = Where("road")
         choice(w.at("class"), road_class, tuple(CLASS_GD_N0_M3))
         choice(w.at("tracks"), tracks, TRACK_MODES)
-        integer(w.at("n_waves"), int(n_waves) if isinstance(n_waves, np.integer) else n_waves, ge=1)
-        integer(w.at("seed"), int(seed) if isinstance(seed, np.integer) else seed, ge=0)
+        integer(w.at("n_waves"), n_waves, ge=1)
+        integer(w.at("seed"), seed, ge=0)
         n_min, n_max = numbers(w.at("band"), list(band_cpm), length=2, gt=0.0)
         if not n_min < n_max:
             raise w.at("band").error(list(band_cpm), "[n_min, n_max] with n_min < n_max")
