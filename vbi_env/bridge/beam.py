@@ -35,7 +35,7 @@ import numpy as np
 import scipy.linalg
 
 from ..cache import cache_file, read_arrays, write_arrays
-from ..errors import ScenarioError
+from ..validation import Table, Where, damping_ratios
 from .base import Effect, ModalBridge
 from .eigen import lowest_modes, scale_to_unit_peak
 
@@ -49,6 +49,9 @@ BEAM_KEYS = {
     "model", "spans", "EI", "mass_per_length", "width", "damping_ratio", "n_modes",
     "quasi_static_correction", "elements_per_span",
 }
+MAX_MODES = 200                 # modes solved at most
+MAX_SPAN_M = 5000.0             # longer than any bridge span (a typo would make a crossing endless)
+MAX_ELEMENTS_PER_SPAN = 2000    # dense FE matrices: (2 n_nodes)^2 entries
 
 
 @dataclass(frozen=True)
@@ -162,32 +165,27 @@ class BeamBridge(ModalBridge):
 
     def __init__(self, spans_m, EI_Nm2, mass_per_length_kg_per_m, n_modes=3, damping_ratio=0.02,
                  width_m=10.0, quasi_static_correction=True, elements_per_span=60, use_cache=True):
-        spans = np.atleast_1d(np.asarray(spans_m, dtype=float))
-        if spans.size == 0 or np.any(spans <= 0):
-            raise ScenarioError(f"bridge.spans must be positive lengths, got {list(spans)}")
-        if EI_Nm2 <= 0 or mass_per_length_kg_per_m <= 0:
-            raise ScenarioError("bridge.EI and bridge.mass_per_length must be positive")
+        c = parse_beam_config(dict(
+            spans=np.atleast_1d(np.asarray(spans_m, dtype=float)).tolist(), EI=EI_Nm2,
+            mass_per_length=mass_per_length_kg_per_m, n_modes=n_modes, damping_ratio=damping_ratio,
+            width=width_m, quasi_static_correction=quasi_static_correction, elements_per_span=elements_per_span))
+        spans = np.asarray(c.spans_m)
         self.spans_m = spans
-        self.EI = float(EI_Nm2)
-        self.mass_per_length = float(mass_per_length_kg_per_m)
-        self.length_m = float(spans.sum())
-        self.width_m = float(width_m)
-        self.quasi_static_correction = bool(quasi_static_correction)
+        self.EI = c.EI_Nm2
+        self.mass_per_length = c.mass_per_length_kg_per_m
+        self.length_m = c.length_m
+        self.width_m = c.width_m
+        self.quasi_static_correction = c.quasi_static_correction
         self.supports_x_m = tuple(float(v) for v in np.concatenate([[0.0], np.cumsum(spans)]))
-        self.elements_per_span = int(elements_per_span)
+        self.elements_per_span = c.elements_per_span
         self._mesh = beam_mesh(self.supports_x_m, self.elements_per_span)
         self._K, self._M = assemble_beam(self._mesh.nodes_m, self.EI, self.mass_per_length)
         f = self._mesh.free_dofs
-        if not 1 <= int(n_modes) <= min(f.size, 200):
-            raise ScenarioError(f"bridge.n_modes = {n_modes} must be between 1 and {min(f.size, 200)}")
         self._Kff = self._K[np.ix_(f, f)]
         self._Kff_cholesky = scipy.linalg.cholesky_banded(upper_band(self._Kff, BANDWIDTH))
-        self.omega, self._modes_full = self._modes(int(n_modes), use_cache)      # (N,), (2 n_nodes, N)
+        self.omega, self._modes_full = self._modes(c.n_modes, use_cache)      # (N,), (2 n_nodes, N)
         self.modal_mass = np.einsum("in,in->n", self._modes_full, self._M @ self._modes_full)
-        zeta = np.broadcast_to(np.asarray(damping_ratio, dtype=float), (self.n_modes,)).copy()
-        if np.any(zeta < 0) or np.any(zeta >= 1):
-            raise ScenarioError(f"bridge.damping_ratio must be in [0, 1), got {damping_ratio}")
-        self.damping_ratio = zeta
+        self.damping_ratio = np.array(c.damping_ratio)
 
     # ----------------------------------------------------------------- modes
     def cache_payload(self) -> dict:
@@ -324,17 +322,42 @@ class BeamBridge(ModalBridge):
         return d
 
 
+@dataclass(frozen=True)
+class BeamConfig:
+    """The checked ``[bridge]`` keys of ``model = "beam"`` (SI units)."""
+
+    spans_m: tuple
+    EI_Nm2: float
+    mass_per_length_kg_per_m: float
+    n_modes: int
+    damping_ratio: tuple
+    width_m: float
+    quasi_static_correction: bool
+    elements_per_span: int
+
+    @property
+    def length_m(self) -> float:
+        return float(sum(self.spans_m))
+
+
+def parse_beam_config(cfg: dict, w: Where | None = None) -> BeamConfig:
+    """Check a ``[bridge]`` table of ``model = "beam"``; ScenarioError names the key."""
+    b = Table(cfg, w or Where("bridge"), BEAM_KEYS)
+    spans = b.numbers("spans", scalar_ok=True, gt=0.0, le=MAX_SPAN_M)
+    per_span = b.integer("elements_per_span", 60, ge=1, le=MAX_ELEMENTS_PER_SPAN)
+    n_free = 2 * (len(spans) * per_span + 1) - (len(spans) + 1)
+    n_modes = b.integer("n_modes", 3, ge=1, le=min(n_free, MAX_MODES))
+    return BeamConfig(
+        spans_m=spans, EI_Nm2=b.number("EI", gt=0.0), mass_per_length_kg_per_m=b.number("mass_per_length", gt=0.0),
+        n_modes=n_modes, damping_ratio=damping_ratios(b.where.at("damping_ratio"), b.get("damping_ratio", 0.02),
+                                                      n_modes),
+        width_m=b.number("width", 10.0, gt=0.0), quasi_static_correction=b.boolean("quasi_static_correction", True),
+        elements_per_span=per_span)
+
+
 def build_beam_bridge(cfg: dict) -> BeamBridge:
     """Build a :class:`BeamBridge` from a scenario's ``[bridge]`` table."""
-    unknown = set(cfg) - BEAM_KEYS
-    if unknown:
-        raise ScenarioError(f"unknown key bridge.{sorted(unknown)[0]} for model = 'beam'")
-    for key in ("spans", "EI", "mass_per_length"):
-        if key not in cfg:
-            raise ScenarioError(f"bridge.{key} is required for model = 'beam'")
-    return BeamBridge(
-        spans_m=cfg["spans"], EI_Nm2=float(cfg["EI"]), mass_per_length_kg_per_m=float(cfg["mass_per_length"]),
-        n_modes=int(cfg.get("n_modes", 3)), damping_ratio=cfg.get("damping_ratio", 0.02),
-        width_m=float(cfg.get("width", 10.0)), quasi_static_correction=bool(cfg.get("quasi_static_correction", True)),
-        elements_per_span=int(cfg.get("elements_per_span", 60)),
-    )
+    c = parse_beam_config(cfg)
+    return BeamBridge(spans_m=c.spans_m, EI_Nm2=c.EI_Nm2, mass_per_length_kg_per_m=c.mass_per_length_kg_per_m,
+                      n_modes=c.n_modes, damping_ratio=list(c.damping_ratio), width_m=c.width_m,
+                      quasi_static_correction=c.quasi_static_correction, elements_per_span=c.elements_per_span)

@@ -11,6 +11,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..search.space import BudgetExhausted, SearchSpace, evaluate_params, prepare_base, shared_bridges
+from ..validation import env_action
 
 __all__ = ["ScenarioSearchEnv", "SearchSpace"]
 
@@ -71,6 +72,8 @@ class ScenarioSearchEnv(gym.Env):
 
     def __init__(self, scenario, overrides: dict | None = None, objective: str | None = None,
                  evaluator=None, render_mode=None):
+        if evaluator is not None and not callable(evaluator):
+            raise ValueError(f"evaluator = {evaluator!r}: expected a callable f(X) -> list of info dicts, or None")
         ov = dict(overrides or {})
         if objective is not None:
             ov["search.objective"] = objective
@@ -100,6 +103,6 @@ class ScenarioSearchEnv(gym.Env):
         return self._obs(), {}
 
     def step(self, action):
-        x = self.space.to_physical(action)
+        x = self.space.to_physical(env_action(action, (self.space.dim,)))
         info = self.evaluate(x[None, :])[0]
         return self._obs(), float(info["objective"]), True, False, info
