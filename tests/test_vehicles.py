@@ -356,7 +356,7 @@ def test_sprung_mass_with_wheel_mass():
     ("sprung-mass", {"mass": 1.0}, "stiffness"),
     ("sprung-mass", {"mass": 1.0, "stiffness": 1.0, "damping": -1.0}, "damping"),
     ("sprung-mass", {"mass": 1.0, "stiffness": 1.0, "max_speed_kmh": 0}, "max_speed_kmh"),
-    ("scania-48t", {"mass": 1.0}, "no parameters"),
+    ("scania-48t", {"mass": 1.0}, "params path 'mass' is not in the vehicle data"),
 ])
 def test_simple_vehicle_param_errors(kind, params, match):
     with pytest.raises(ScenarioError, match=match):

@@ -24,7 +24,11 @@ TOP_KEYS = {"name", "free_vibration", "bridge", "road", "solver", "vehicles", "s
 ROAD_KEYS = {"profile", "class", "seed", "tracks", "file", "approach_length", "bumps", "n_waves", "track_spacing",
              "band"}
 SOLVER_KEYS = {"dt", "contact", "friction", "friction_velocity", "n_iter"}
-VEHICLE_COMMON = {"type", "speed_kmh", "speed_mps", "entry_time", "direction", "lateral_position"}
+VEHICLE_COMMON = {"type", "speed_kmh", "speed_mps", "entry_time", "direction", "lateral_position", "gap_m", "params"}
+#: ``vehicles.N.params.<path>``: everything after ``params.`` is one key (a dotted path into the vehicle data)
+_PARAMS_KEY = re.compile(r"vehicles\.(\d+)\.params\.(.+)")
+#: vehicle keys of which setting one drops the other (a --set or sweep replaces the scenario's choice)
+_EXCLUSIVE = {"speed_kmh": "speed_mps", "speed_mps": "speed_kmh", "entry_time": "gap_m", "gap_m": "entry_time"}
 EFFECT_KEYS = {"name", "kind", "x", "y"}
 SEARCH_KEYS = {"objective", "effects", "params", "reference_static"}
 PARAM_KEYS = {"key", "low", "high"}
@@ -35,7 +39,13 @@ OBJECTIVES = ("daf", "peak")
 class VehicleSpec:
     """One vehicle of a scenario.
 
-    ``params`` are the type-specific keys (e.g. ``force`` for ``type = "force"``).
+    ``params`` are the type-specific keys (e.g. ``force`` for ``type = "force"``)
+    merged with the vehicle's ``params`` table: for a multibody vehicle, dotted
+    paths into its data file (``"tyres.rear.k_t"``).  ``gap_m`` (a platoon
+    follower) is the clear gap from the previous vehicle's last axle to this
+    front axle when this vehicle enters; the entry time then follows from the
+    leader's length and speed (:func:`vbi_env.simulation.entry_times_s`) and
+    ``entry_time_s`` is unused.
     """
 
     type: str
@@ -44,6 +54,7 @@ class VehicleSpec:
     direction: int = 1
     lateral_position_m: float | None = None
     params: dict = field(default_factory=dict)
+    gap_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -138,8 +149,29 @@ def parse_value(text: str):
         return text
 
 
+def _params_table(raw: dict, dotted: str, create: bool):
+    """For ``vehicles.N.params.<path>``: (that vehicle's params table, path), else None."""
+    m = _PARAMS_KEY.fullmatch(dotted)
+    if not m:
+        return None
+    vehicles = raw.get("vehicles", [])
+    i = int(m.group(1))
+    if not isinstance(vehicles, list) or i >= len(vehicles) or not isinstance(vehicles[i], dict):
+        raise ScenarioError(f"{dotted}: the scenario has no vehicle {i}")
+    table = vehicles[i].setdefault("params", {}) if create else vehicles[i].get("params", {})
+    return _table(table, f"vehicles.{i}.params"), m.group(2)
+
+
 def set_key(raw: dict, dotted: str, value) -> None:
-    """Set ``raw[a][b][0][c] = value`` for ``dotted = "a.b.0.c"`` in place."""
+    """Set ``raw[a][b][0][c] = value`` for ``dotted = "a.b.0.c"`` in place.
+
+    ``vehicles.N.params.<path>`` sets the key ``"<path>"`` of that vehicle's
+    ``params`` table (the path, dots and all, is one key)."""
+    found = _params_table(raw, dotted, create=True)
+    if found:
+        table, path = found
+        table[path] = value
+        return
     parts = dotted.split(".")
     node = raw
     for i, part in enumerate(parts[:-1]):
@@ -166,6 +198,21 @@ def set_key(raw: dict, dotted: str, value) -> None:
 
 
 def get_key(raw: dict, dotted: str):
+    """The value of a dotted key; a vehicle's ``params.<path>`` that the
+    scenario does not set is read from the vehicle's data file."""
+    found = _params_table(raw, dotted, create=False)
+    if found:
+        table, path = found
+        flat = _flat_params(table)
+        if path in flat:
+            return flat[path]
+        from .vehicles import data_value, vehicle_file
+
+        vehicle = raw["vehicles"][int(_PARAMS_KEY.fullmatch(dotted).group(1))]
+        file = vehicle_file(str(vehicle.get("type", "")))
+        if file is None:
+            raise ScenarioError(f"scenario has no key {dotted!r}")
+        return data_value(read_toml(file, "vehicle file")[0], path, f"vehicle {file.stem!r}")
     node = raw
     for part in dotted.split("."):
         try:
@@ -184,14 +231,13 @@ def with_overrides(sc: "Scenario", overrides: dict) -> "Scenario":
 
 def apply_overrides(raw: dict, overrides: dict) -> None:
     """Apply dotted-key overrides in place.  Setting one of a vehicle's
-    ``speed_kmh`` / ``speed_mps`` drops the other; a value of None deletes
-    the key."""
-    other = {"speed_kmh": "speed_mps", "speed_mps": "speed_kmh"}
+    ``speed_kmh`` / ``speed_mps`` drops the other, and so does setting one of
+    ``entry_time`` / ``gap_m``; a value of None deletes the key."""
     for key, value in (overrides or {}).items():
         set_key(raw, key, value)
         head, _, last = key.rpartition(".")
-        if value is not None and key.startswith("vehicles.") and last in other:
-            set_key(raw, f"{head}.{other[last]}", None)
+        if value is not None and re.fullmatch(r"vehicles\.\d+", head) and last in _EXCLUSIVE:
+            set_key(raw, f"{head}.{_EXCLUSIVE[last]}", None)
     _drop_none(raw)
 
 
@@ -281,14 +327,20 @@ def scenario_from_dict(raw: dict, base_dir=".", source=None, text: str | None = 
             shown = v.get("speed_kmh", v.get("speed_mps"))
             key = "speed_kmh" if "speed_kmh" in v else "speed_mps"
             raise ScenarioError(f"{where}.{key} = {shown} must be positive")
-        direction = _number(v.get("direction", 1), f"{where}.direction", integer=True)
+        gap = _gap(v, where, i)
+        leader = vehicles[-1] if gap is not None else None
+        direction = _number(v.get("direction", leader.direction if leader else 1), f"{where}.direction", integer=True)
         if direction not in (1, -1):
             raise ScenarioError(f"{where}.direction = {direction} must be +1 or -1")
+        if leader and direction != leader.direction:
+            raise ScenarioError(f"{where}.direction = {direction}: a vehicle placed by gap_m follows its leader "
+                                f"(vehicles.{i - 1}, direction {leader.direction})")
         lat = v.get("lateral_position")
-        lat = None if lat is None else _number(lat, f"{where}.lateral_position")
+        lat = (leader.lateral_position_m if leader else None) if lat is None else _number(lat, f"{where}.lateral_position")
         params = {k: val for k, val in v.items() if k not in VEHICLE_COMMON}
+        params.update(_flat_params(_table(v.get("params", {}), f"{where}.params")))
         vehicles.append(VehicleSpec(str(v["type"]), speed, _number(v.get("entry_time", 0.0), f"{where}.entry_time"),
-                                    direction, lat, params))
+                                    direction, lat, params, gap))
 
     effects = []
     for i, e in enumerate(_array_of_tables(raw.get("effects", []), "effects")):
@@ -306,6 +358,29 @@ def scenario_from_dict(raw: dict, base_dir=".", source=None, text: str | None = 
     search = _parse_search(raw.get("search"), text, names)
     return Scenario(name, raw, base_dir, pathlib.Path(source) if source else None, free_vib, bridge, road,
                     approach, dt, contact, friction, v_reg, n_iter, tuple(vehicles), tuple(effects), search)
+
+
+def _gap(v: dict, where: str, i: int) -> float | None:
+    """``gap_m`` of a platoon follower (m, >= 0), or None."""
+    if "gap_m" not in v:
+        return None
+    if "entry_time" in v:
+        raise ScenarioError(f"{where}: give entry_time or gap_m, not both")
+    if i == 0:
+        raise ScenarioError(f"{where}.gap_m: the first vehicle has no leader to follow")
+    return _number(v["gap_m"], f"{where}.gap_m", nonneg=True)
+
+
+def _flat_params(table: dict, prefix: str = "") -> dict:
+    """A vehicle's ``params`` table with nested tables flattened to dotted
+    keys: ``{"tyres": {"rear": {"k_t": 1}}}`` -> ``{"tyres.rear.k_t": 1}``."""
+    out = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            out.update(_flat_params(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def _parse_search(table, text, effect_names) -> SearchSpec:

@@ -91,9 +91,32 @@ def lateral_position(sc: Scenario, i: int, bridge) -> float:
     return bridge.width_m / 2.0 if lat is None else lat
 
 
-def placements(sc: Scenario, bridge) -> list[Placement]:
-    return [Placement(v.speed_mps, v.entry_time_s, v.direction, lateral_position(sc, i, bridge))
-            for i, v in enumerate(sc.vehicles)]
+def entry_times_s(specs, lengths_m) -> list[float]:
+    """Entry time (s) of each vehicle: its ``entry_time``, or for a platoon
+    follower (``gap_m``) the moment its leader's last axle is ``gap_m`` past
+    the entry end.  With the leader's entry time ``t_L``, constant speed
+    ``v_L`` and length ``l_L`` (front to last axle), its last axle is
+    ``v_L (t - t_L) - l_L`` past the entry end at time ``t``, so
+    ``t_N = t_L + (gap_m + l_L) / v_L``.  ``lengths_m``: per vehicle (m)."""
+    times: list[float] = []
+    for i, v in enumerate(specs):
+        if v.gap_m is None:
+            times.append(v.entry_time_s)
+        else:
+            leader = specs[i - 1]
+            times.append(times[i - 1] + (v.gap_m + lengths_m[i - 1]) / leader.speed_mps)
+    return times
+
+
+def placements(sc: Scenario, bridge, vehicles=None) -> list[Placement]:
+    """Speed, entry time, direction and lateral position of each vehicle;
+    ``vehicles`` (the scenario's VehicleModels) are built if a platoon
+    follower needs its leader's length and none are given."""
+    if vehicles is None and any(v.gap_m is not None for v in sc.vehicles):
+        vehicles = vehicle_models(sc)
+    lengths = [m.length_m for m in vehicles] if vehicles is not None else [0.0] * len(sc.vehicles)
+    return [Placement(v.speed_mps, t, v.direction, lateral_position(sc, i, bridge))
+            for i, (v, t) in enumerate(zip(sc.vehicles, entry_times_s(sc.vehicles, lengths)))]
 
 
 def vehicle_models(sc: Scenario):
@@ -123,7 +146,7 @@ def assemble(scenarios: list[Scenario], bridge=None, vehicles=None, travel_margi
     for sc in scenarios:
         warn_speed(sc, vehicles)
     return build_system(
-        bridge, vehicles, [placements(sc, bridge) for sc in scenarios],
+        bridge, vehicles, [placements(sc, bridge, vehicles) for sc in scenarios],
         shared_roads(scenarios), scenario_effects(sc0, bridge),
         dt_s=sc0.dt_s, approach_length_m=sc0.approach_length_m, free_vibration_s=sc0.free_vibration_s,
         contact=sc0.contact, friction=sc0.friction, friction_velocity_mps=sc0.friction_velocity_mps,

@@ -8,7 +8,8 @@ def add_parser(sub):
     p = sub.add_parser("vehicle", help="vehicle data, static loads and natural frequencies")
     p.add_argument("vehicle", help="built-in name (scania-48t, goldhofer-106t, ...) or a vehicle TOML")
     p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
-                   help="parameter of a simple vehicle (force, mass, stiffness, ...)")
+                   help="parameter of a simple vehicle (force, mass, stiffness, ...) or a dotted path into "
+                        "a vehicle data file (tyres.rear.k_t, modules.1.mass, ...)")
     add_common(p)
     p.set_defaults(func=run)
 

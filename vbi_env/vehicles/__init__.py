@@ -4,9 +4,14 @@
   ``"force"``, ``"mass"``, ``"sprung-mass"``) or a vehicle TOML file (schema in
   :mod:`vbi_env.vehicles.assembly`) -> :class:`VehicleModel`.
 * :func:`natural_frequencies_hz`, :func:`describe_vehicle` - what ``vbi vehicle`` prints.
+* :func:`override_data` - dotted-path overrides of a vehicle data file's values
+  (``{"tyres.rear.k_t": 1.5e6, "modules.1.mass": 36000.0}``), applied to the raw
+  data before the schema validates it, so an override is checked like the file
+  itself and the static loads follow from the overridden data.
 """
 from __future__ import annotations
 
+import copy
 import pathlib
 
 import numpy as np
@@ -19,7 +24,7 @@ from .model import VehicleModel
 from .simple import BUILDERS as _SIMPLE, build_simple
 
 __all__ = ["VehicleModel", "load_vehicle", "builtin_vehicle_names", "natural_frequencies_hz",
-           "describe_vehicle", "assemble"]
+           "describe_vehicle", "assemble", "override_data", "data_value"]
 
 DATA_DIR = pathlib.Path(__file__).resolve().parent.parent / "data" / "vehicles"
 
@@ -41,11 +46,67 @@ def _looks_like_path(type_or_path: str) -> bool:
     return type_or_path.endswith(".toml") or "/" in type_or_path or "\\" in type_or_path
 
 
+def _child(node, part: str, path: str, source: str):
+    """``node[part]`` of raw TOML data (a table key or a list index), else a
+    ScenarioError naming the dotted ``path`` and what is there instead."""
+    if isinstance(node, dict) and part in node:
+        return node[part]
+    if isinstance(node, list) and part.isdigit() and int(part) < len(node):
+        return node[int(part)]
+    there = (", ".join(map(str, node)) if isinstance(node, dict)
+             else f"indices 0..{len(node) - 1}" if isinstance(node, list) else "a value, not a table")
+    raise ScenarioError(f"{source}: params path {path!r} is not in the vehicle data "
+                        f"(no {part!r}; there: {there})")
+
+
+def data_value(data: dict, path: str, source: str, depth: int | None = None):
+    """The value at the dotted ``path`` of raw vehicle data (list items by
+    index); ``depth``: follow only the first ``depth`` parts of the path."""
+    node = data
+    for part in path.split(".")[:depth]:
+        node = _child(node, part, path, source)
+    return node
+
+
+def override_data(data: dict, overrides: dict, source: str) -> dict:
+    """A copy of raw vehicle data with each existing dotted path set to its value.
+
+    Parameters
+    ----------
+    data : raw vehicle TOML mapping (as read from the file)
+    overrides : ``{"tyres.rear.k_t": 1.5e6, "modules.1.mass": 36000.0}``; a
+        path must name a value already in ``data`` (tables by key, arrays of
+        tables by index)
+    source : file name for messages
+
+    Raises ScenarioError naming a path that is not in the data.
+    """
+    data = copy.deepcopy(data)
+    for path, value in (overrides or {}).items():
+        path = str(path)
+        node = data_value(data, path, source, depth=-1)
+        last = path.rpartition(".")[2]
+        _child(node, last, path, source)
+        node[int(last) if isinstance(node, list) else last] = value
+    return data
+
+
 def _load_file(path: pathlib.Path, params: dict | None) -> VehicleModel:
-    if params:
-        raise ScenarioError(f"vehicle {path.stem!r} takes no parameters (got {', '.join(map(repr, params))}); "
-                            "edit its data file instead")
-    return assemble(_read_toml(path), path.stem)
+    source = f"vehicle {path.stem!r} ({path.name})"
+    return assemble(override_data(_read_toml(path), params, source), path.stem)
+
+
+def vehicle_file(type_or_path: str, base_dir: pathlib.Path | None = None) -> pathlib.Path | None:
+    """The data file of a multibody vehicle type (None for the simple vehicles)."""
+    if type_or_path in _SIMPLE:
+        return None
+    if type_or_path in _data_file_names():
+        return DATA_DIR / f"{type_or_path}.toml"
+    if _looks_like_path(type_or_path):
+        path = pathlib.Path(type_or_path)
+        return path if path.is_absolute() else pathlib.Path(base_dir or pathlib.Path.cwd()) / path
+    raise ScenarioError(f"unknown vehicle type {type_or_path!r} (built-in: {', '.join(builtin_vehicle_names())}; "
+                        "or give the path of a vehicle .toml file)")
 
 
 def load_vehicle(type_or_path: str, params: dict | None = None,
@@ -56,26 +117,18 @@ def load_vehicle(type_or_path: str, params: dict | None = None,
     ----------
     type_or_path : a built-in name (:func:`builtin_vehicle_names`) or the path
         of a vehicle TOML file, relative to ``base_dir``
-    params : parameters of the simple vehicles (see :mod:`.simple`); must be
-        empty for the multibody vehicles
+    params : parameters of the simple vehicles (see :mod:`.simple`), or for a
+        multibody vehicle overrides of its data file's values by dotted path
+        (:func:`override_data`)
     base_dir : folder that relative paths refer to (default: the current directory)
 
     Raises ScenarioError for an unknown type, a missing or invalid file, or a
-    bad or unknown parameter, naming it.
+    bad or unknown parameter or path, naming it.
     """
     if not isinstance(type_or_path, str) or not type_or_path:
         raise ScenarioError(f"vehicle type must be a non-empty string, got {type_or_path!r}")
-    if type_or_path in _SIMPLE:
-        return build_simple(type_or_path, params)
-    if type_or_path in _data_file_names():
-        return _load_file(DATA_DIR / f"{type_or_path}.toml", params)
-    if _looks_like_path(type_or_path):
-        path = pathlib.Path(type_or_path)
-        if not path.is_absolute():
-            path = pathlib.Path(base_dir or pathlib.Path.cwd()) / path
-        return _load_file(path, params)
-    raise ScenarioError(f"unknown vehicle type {type_or_path!r} (built-in: {', '.join(builtin_vehicle_names())}; "
-                        "or give the path of a vehicle .toml file)")
+    path = vehicle_file(type_or_path, base_dir)
+    return build_simple(type_or_path, params) if path is None else _load_file(path, params)
 
 
 def natural_frequencies_hz(model: VehicleModel) -> np.ndarray:
