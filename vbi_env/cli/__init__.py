@@ -15,7 +15,7 @@ import warnings
 
 from ..errors import ScenarioError
 
-COMMANDS = ("run", "vehicle", "validate", "modes", "sweep", "search", "compare", "bench")
+COMMANDS = ("run", "vehicle", "validate", "modes", "sweep", "search", "compare", "bench", "stats")
 
 
 def build_parser() -> argparse.ArgumentParser:
