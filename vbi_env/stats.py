@@ -51,6 +51,7 @@ import re
 import sys
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -88,6 +89,7 @@ class Distribution:
     args: tuple
     text: str
 
+    @cached_property
     def frozen(self):
         """The scipy.stats frozen distribution (None for ``choice``)."""
         import scipy.stats as st
@@ -108,7 +110,7 @@ class Distribution:
         """One value drawn with ``rng``."""
         if self.kind == "choice":
             return self.args[int(rng.integers(len(self.args)))]
-        return float(self.frozen().rvs(random_state=rng))
+        return float(self.frozen.rvs(random_state=rng))
 
 
 @dataclass(frozen=True)
