@@ -503,11 +503,12 @@ def plot_stats(result: StatsResult, path) -> pathlib.Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     path = pathlib.Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     x = np.array([r["daf_max"] for r in result.rows if r["daf_max"] is not None], float)
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13.0, 4.8))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13.0, 5.8))
     ax.hist(x, bins=max(10, min(60, int(np.sqrt(x.size)) * 2)), color="0.7", edgecolor="0.4")
     styles = ("-", "--", ":", "-.")
     for a, ls in zip(CODE_ALLOWANCES, styles):
@@ -521,7 +522,7 @@ def plot_stats(result: StatsResult, path) -> pathlib.Path:
                    label=f"Gumbel, 5 % per crossing = {char:.3f}")
     ax.set_xlabel("DAF max over effects")
     ax.set_ylabel("runs")
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False)
     ax.set_title(f"{result.runs} runs, seed {result.seed}", fontsize=10)
     conv = result.convergence
     if conv:
@@ -533,10 +534,13 @@ def plot_stats(result: StatsResult, path) -> pathlib.Path:
             bx.fill_between(n, band[:, 0], band[:, 1], color=color, alpha=0.25,
                             label=f"{key}: 95 % bootstrap band")
         bx.set_xscale("log")
+        bx.xaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+        bx.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+        bx.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     bx.set_xlabel("runs")
     bx.set_ylabel("DAF max")
     bx.grid(True, alpha=0.3)
-    bx.legend(fontsize=8)
+    bx.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False)
     bx.set_title("convergence", fontsize=10)
     fig.suptitle(f"{result.scenario}: Monte Carlo DAF")
     fig.text(0.01, 0.005, EN1991_2_NOTE, fontsize=6.5, ha="left", va="bottom", wrap=True)
