@@ -336,7 +336,10 @@ def scenario_from_dict(raw: dict, base_dir=".", source=None, text: str | None = 
             raise ScenarioError(f"{where}.direction = {direction}: a vehicle placed by gap_m follows its leader "
                                 f"(vehicles.{i - 1}, direction {leader.direction})")
         lat = v.get("lateral_position")
-        lat = (leader.lateral_position_m if leader else None) if lat is None else _number(lat, f"{where}.lateral_position")
+        if lat is not None:
+            lat = _number(lat, f"{where}.lateral_position")
+        elif leader:
+            lat = leader.lateral_position_m
         params = {k: val for k, val in v.items() if k not in VEHICLE_COMMON}
         params.update(_flat_params(_table(v.get("params", {}), f"{where}.params")))
         vehicles.append(VehicleSpec(str(v["type"]), speed, _number(v.get("entry_time", 0.0), f"{where}.entry_time"),

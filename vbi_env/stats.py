@@ -153,7 +153,7 @@ def parse_dist(text: str, where: str = "--vary") -> Distribution:
         raise ScenarioError(f"{where}: {text!r} is not a distribution "
                             "(uniform(a,b), normal(m,s), truncnormal(m,s,a,b), lognormal(m,s), choice(a,...))")
     kind, inner = m.group(1), m.group(2)
-    args = [a for a in _split_args(inner)] if inner.strip() else []
+    args = _split_args(inner) if inner.strip() else []
     if any(a == "" for a in args):
         raise ScenarioError(f"{where}: {text!r} has an empty argument")
     if kind == "choice":
@@ -173,8 +173,8 @@ def parse_dist(text: str, where: str = "--vary") -> Distribution:
         raise ScenarioError(f"{where}: the parameters of {text!r} must be finite")
     if kind in ("normal", "truncnormal", "lognormal") and not nums[1] > 0:
         raise ScenarioError(f"{where}: the standard deviation of {text!r} must be positive")
-    lo, hi = (nums[0], nums[1]) if kind == "uniform" else nums[2:] if kind == "truncnormal" else (0, 1)
-    if not hi > lo:
+    bounds = {"uniform": nums[:2], "truncnormal": nums[2:]}.get(kind)
+    if bounds and not bounds[1] > bounds[0]:
         raise ScenarioError(f"{where}: the bounds of {text!r} must satisfy a < b")
     return Distribution(kind, nums, text)
 
@@ -352,8 +352,7 @@ class StatsResult:
 
     def to_dict(self) -> dict:
         """The ``vbi stats --json`` object (interface.md); rows stay in the CSV."""
-        d = {k: v for k, v in vars(self).items() if k != "rows"}
-        return d
+        return {k: v for k, v in vars(self).items() if k != "rows"}
 
 
 def _row(run: int, values: dict, result) -> dict:
