@@ -4,7 +4,7 @@ import pytest
 
 from vbi_env.bridge import build_bridge
 from vbi_env.errors import ScenarioError
-from vbi_env.scenario import scenario_from_dict, with_overrides
+from vbi_env.scenario import load_scenario, scenario_from_dict, with_overrides
 from vbi_env.simulation import placements, simulate
 from vbi_env.sweep import run_sweep
 
@@ -82,3 +82,15 @@ def test_gap_is_sweepable():
     assert [r["vehicles.1.gap_m"] for r in out["rows"]] == [5.0, 22.5, 40.0]
     peaks = [r["span1_mid_deflection.dynamic_extreme"] for r in out["rows"]]
     assert abs(peaks[0]) > abs(peaks[2])        # close followers load the span together
+
+
+def test_gap_is_searchable(tmp_path):
+    from vbi_env.search import run_search
+
+    lead = {"type": "force", "force": 1.0e5, "speed_kmh": 60.0}
+    space = {"params": [{"key": "vehicles.1.gap_m", "low": 2.0, "high": 30.0}]}
+    sc = scenario([lead, {"type": "force", "force": 1.0e5, "speed_kmh": 60.0, "gap_m": 10.0}], search=space)
+    out = run_search(sc, "grid", 3, seed=0, out_dir=tmp_path, progress=False)
+    assert sorted(r["params"]["vehicles.1.gap_m"] for r in out["history"]) == [2.0, 16.0, 30.0]
+    best = load_scenario(out["best_scenario"])
+    assert best.vehicles[1].gap_m in (2.0, 16.0, 30.0)

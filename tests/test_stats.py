@@ -171,3 +171,19 @@ def test_parse_vary():
     assert v.key == "vehicles.0.params.modules.1.mass" and v.dist.kind == "truncnormal"
     with pytest.raises(ScenarioError, match="KEY=DIST"):
         parse_vary("uniform(1,2)")
+
+
+def test_vary_simple_vehicle_params_linear_response():
+    """A moving force on a linear bridge: every dynamic extreme is
+    proportional to the drawn force (vehicles.0.params.force)."""
+    raw = {**CHEAP, "road": {"profile": "smooth", "approach_length": 2.0},
+           "vehicles": [{"type": "force", "force": 1.0e5, "speed_kmh": 70.0}]}
+    res = monte_carlo(scenario_from_dict(raw), 6, seed=2, vary=["vehicles.0.params.force=lognormal(11.5,0.3)"],
+                      progress=False)
+    forces = np.array([r["vehicles.0.params.force"] for r in res.rows])
+    assert np.ptp(forces) > 0.1 * forces.mean()
+    for name in ("span1_mid_deflection", "span1_mid_moment"):
+        ratio = np.array([r[f"{name}.dynamic_extreme"] for r in res.rows]) / forces
+        assert np.ptp(ratio) <= 1e-9 * np.abs(ratio).max()
+        dafs = np.array([r[f"{name}.daf"] for r in res.rows])
+        assert np.ptp(dafs) <= 1e-12 * dafs.max()           # the DAF does not depend on the force
