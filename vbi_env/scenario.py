@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import pathlib
+import re
 import tomllib
 import warnings
 from dataclasses import dataclass, field
@@ -22,11 +23,15 @@ from .io import atomic_write_text
 from .road import parse_road
 from .vehicles.simple import BUILDERS as SIMPLE_VEHICLES, build_simple
 from .tomlio import read_toml
-from .validation import NO_ORIGINS, Origins, Table, Where, choice, inside
+from .validation import NO_ORIGINS, Origins, Table, Where, choice, inside, mapping
 
 TOP_KEYS = {"name", "free_vibration", "bridge", "road", "solver", "vehicles", "search", "effects", "description"}
 SOLVER_KEYS = {"dt", "contact", "friction", "friction_velocity", "n_iter"}
-VEHICLE_COMMON = {"type", "speed_kmh", "speed_mps", "entry_time", "direction", "lateral_position"}
+VEHICLE_COMMON = {"type", "speed_kmh", "speed_mps", "entry_time", "direction", "lateral_position", "gap_m", "params"}
+#: ``vehicles.N.params.<path>``: everything after ``params.`` is one key (a dotted path into the vehicle data)
+_PARAMS_KEY = re.compile(r"vehicles\.(\d+)\.params\.(.+)")
+#: vehicle keys of which setting one drops the other (a --set or sweep replaces the scenario's choice)
+_EXCLUSIVE = {"speed_kmh": "speed_mps", "speed_mps": "speed_kmh", "entry_time": "gap_m", "gap_m": "entry_time"}
 EFFECT_KEYS = {"name", "kind", "x", "y"}
 SEARCH_KEYS = {"objective", "effects", "params", "reference_static"}
 PARAM_KEYS = {"key", "low", "high"}
@@ -41,13 +46,20 @@ MIN_SPEED_KMH = 1.0         # slower is not a crossing (and would take hours to 
 MAX_FREE_VIBRATION_S = 600.0
 MAX_APPROACH_LENGTH_M = 10_000.0
 MAX_ENTRY_TIME_S = 3600.0   # |entry_time|
+MAX_GAP_M = 10_000.0        # gap_m of a platoon follower
 
 
 @dataclass(frozen=True)
 class VehicleSpec:
     """One vehicle of a scenario.
 
-    ``params`` are the type-specific keys (e.g. ``force`` for ``type = "force"``).
+    ``params`` are the type-specific keys (e.g. ``force`` for ``type = "force"``)
+    merged with the vehicle's ``params`` table: for a multibody vehicle, dotted
+    paths into its data file (``"tyres.rear.k_t"``).  ``gap_m`` (a platoon
+    follower) is the clear gap from the previous vehicle's last axle to this
+    front axle when this vehicle enters; the entry time then follows from the
+    leader's length and speed (:func:`vbi_env.simulation.entry_times_s`) and
+    ``entry_time_s`` is unused.
     """
 
     type: str
@@ -56,6 +68,7 @@ class VehicleSpec:
     direction: int = 1
     lateral_position_m: float | None = None
     params: dict = field(default_factory=dict)
+    gap_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -107,8 +120,42 @@ def parse_value(text: str):
         return text
 
 
+def _params_table(raw: dict, dotted: str, create: bool):
+    """For ``vehicles.N.params.<path>``: (that vehicle's params table, path), else None."""
+    m = _PARAMS_KEY.fullmatch(dotted)
+    if not m:
+        return None
+    vehicles = raw.get("vehicles", [])
+    i = int(m.group(1))
+    if not isinstance(vehicles, list) or i >= len(vehicles) or not isinstance(vehicles[i], dict):
+        raise ScenarioError(f"{dotted}: the scenario has no vehicle {i}")
+    table = vehicles[i].setdefault("params", {}) if create else vehicles[i].get("params", {})
+    return mapping(Where(f"vehicles.{i}.params"), table), m.group(2)
+
+
+#: last parts of keys whose values are integers (a sweep or a draw gives floats)
+INTEGER_KEYS = ("direction", "n_modes", "seed", "n_iter")
+
+
+def typed_value(key: str, x: float):
+    """A sampled value ``x`` for ``key`` (sweeps, Monte Carlo draws): integer-valued
+    keys (direction, n_modes, seed, ``n_*``) stay integers, others are floats."""
+    last = key.rsplit(".", 1)[-1]
+    if last in INTEGER_KEYS or (float(x).is_integer() and last.startswith("n_")):
+        return int(round(x))
+    return float(x)
+
+
 def set_key(raw: dict, dotted: str, value) -> None:
-    """Set ``raw[a][b][0][c] = value`` for ``dotted = "a.b.0.c"`` in place."""
+    """Set ``raw[a][b][0][c] = value`` for ``dotted = "a.b.0.c"`` in place.
+
+    ``vehicles.N.params.<path>`` sets the key ``"<path>"`` of that vehicle's
+    ``params`` table (the path, dots and all, is one key)."""
+    found = _params_table(raw, dotted, create=True)
+    if found:
+        table, path = found
+        table[path] = value
+        return
     parts = dotted.split(".")
     node = raw
     for i, part in enumerate(parts[:-1]):
@@ -137,6 +184,21 @@ def set_key(raw: dict, dotted: str, value) -> None:
 
 
 def get_key(raw: dict, dotted: str):
+    """The value of a dotted key; a vehicle's ``params.<path>`` that the
+    scenario does not set is read from the vehicle's data file."""
+    found = _params_table(raw, dotted, create=False)
+    if found:
+        table, path = found
+        flat = _flat_params(table)
+        if path in flat:
+            return flat[path]
+        from .vehicles import data_value, vehicle_file
+
+        vehicle = raw["vehicles"][int(_PARAMS_KEY.fullmatch(dotted).group(1))]
+        file = vehicle_file(str(vehicle.get("type", "")))
+        if file is None:
+            raise ScenarioError(f"scenario has no key {dotted!r}")
+        return data_value(read_toml(file, "vehicle file")[0], path, f"vehicle {file.stem!r}")
     node = raw
     for part in dotted.split("."):
         try:
@@ -156,14 +218,13 @@ def with_overrides(sc: "Scenario", overrides: dict) -> "Scenario":
 
 def apply_overrides(raw: dict, overrides: dict) -> None:
     """Apply dotted-key overrides in place.  Setting one of a vehicle's
-    ``speed_kmh`` / ``speed_mps`` drops the other; a value of None deletes
-    the key."""
-    other = {"speed_kmh": "speed_mps", "speed_mps": "speed_kmh"}
+    ``speed_kmh`` / ``speed_mps`` drops the other, and so does setting one of
+    ``entry_time`` / ``gap_m``; a value of None deletes the key."""
     for key, value in (overrides or {}).items():
         set_key(raw, key, value)
         head, _, last = key.rpartition(".")
-        if value is not None and key.startswith("vehicles.") and last in other:
-            set_key(raw, f"{head}.{other[last]}", None)
+        if value is not None and re.fullmatch(r"vehicles\.\d+", head) and last in _EXCLUSIVE:
+            set_key(raw, f"{head}.{_EXCLUSIVE[last]}", None)
     _drop_none(raw)
 
 
@@ -254,16 +315,49 @@ def _parse_vehicles(top: Table) -> list:
             raise v.where.problem("give exactly one of speed_kmh or speed_mps")
         speed = (v.number("speed_kmh", ge=MIN_SPEED_KMH) / 3.6 if "speed_kmh" in v
                  else v.number("speed_mps", ge=MIN_SPEED_KMH / 3.6))
-        lat = v.number("lateral_position", None)
-        params = {k: val for k, val in v.data.items() if k not in VEHICLE_COMMON}
+        leader = _leader(v, vehicles)
+        gap = None if leader is None else v.number("gap_m", ge=0.0, le=MAX_GAP_M)
+        direction = v.choice("direction", (1, -1), leader.direction if leader else 1)
+        if leader and direction != leader.direction:
+            raise v.where.at("direction").error(direction, f"{leader.direction} (a vehicle placed by gap_m follows "
+                                                           f"its leader, vehicles.{len(vehicles) - 1})")
+        lat = v.number("lateral_position", leader.lateral_position_m if leader else None)
         entry = v.number("entry_time", 0.0, ge=-MAX_ENTRY_TIME_S, le=MAX_ENTRY_TIME_S)
         kind = v.string("type")
+        params = {k: val for k, val in v.data.items() if k not in VEHICLE_COMMON}
+        overrides = _flat_params(v.table("params", default={}).data)
         if kind in SIMPLE_VEHICLES:        # their parameters sit in this table: check them here, with lines
+            params.update(overrides)
             build_simple(kind, params, v.where)
-        elif params:                       # a vehicle file or built-in truck takes no parameters
+        elif params:                       # a vehicle file takes data overrides in `params` only
             raise v.where.at(next(iter(params))).unknown(VEHICLE_COMMON)
-        vehicles.append(VehicleSpec(kind, speed, entry, v.choice("direction", (1, -1), 1), lat, params))
+        else:                              # dotted paths into the data file, checked when it is read
+            params = overrides
+        vehicles.append(VehicleSpec(kind, speed, entry, direction, lat, params, gap))
     return vehicles
+
+
+def _leader(v: Table, vehicles: list) -> VehicleSpec | None:
+    """The vehicle before ``v`` if ``v`` is a platoon follower (``gap_m``), else None."""
+    if "gap_m" not in v:
+        return None
+    if "entry_time" in v:
+        raise v.where.problem("give entry_time or gap_m, not both")
+    if not vehicles:
+        raise v.where.at("gap_m").problem("the first vehicle has no leader to follow")
+    return vehicles[-1]
+
+
+def _flat_params(table: dict, prefix: str = "") -> dict:
+    """A vehicle's ``params`` table with nested tables flattened to dotted
+    keys: ``{"tyres": {"rear": {"k_t": 1}}}`` -> ``{"tyres.rear.k_t": 1}``."""
+    out = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            out.update(_flat_params(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def _parse_effects(top: Table, deck) -> list:

@@ -19,7 +19,7 @@ import sys
 import numpy as np
 
 from .errors import ScenarioError
-from .scenario import Scenario, load_scenario, parse_value, with_overrides
+from .scenario import Scenario, load_scenario, parse_value, typed_value, with_overrides
 from .validation import Where, integer, number
 
 MAX_SWEEP_POINTS = 100_000   # points along one --param axis
@@ -45,14 +45,6 @@ def parse_param(text: str):
 def _grid(params):
     axes = [np.linspace(float(a), float(b), int(n)) for _, a, b, n in params]
     return [dict(zip([p[0] for p in params], (float(x) for x in point))) for point in itertools.product(*axes)]
-
-
-def _value(key: str, x: float):
-    """Integer-valued keys (direction, n_modes, seed ...) stay integers."""
-    last = key.rsplit(".", 1)[-1]
-    if last in ("direction", "n_modes", "seed", "n_iter") or (float(x).is_integer() and last.startswith("n_")):
-        return int(round(x))
-    return float(x)
 
 
 def axle_spacings(vehicle) -> np.ndarray:
@@ -107,7 +99,7 @@ def run_sweep(scenario, params, progress: bool = True, chunk: int = 64, override
     if isinstance(scenario, Scenario) and overrides:
         sc = with_overrides(sc, overrides)
     points = _grid(params)
-    scenarios = [with_overrides(sc, {k: _value(k, x) for k, x in p.items()}) for p in points]
+    scenarios = [with_overrides(sc, {k: typed_value(k, x) for k, x in p.items()}) for p in points]
     bar = None
     if progress:
         from tqdm import tqdm

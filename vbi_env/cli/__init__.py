@@ -23,7 +23,7 @@ import warnings
 from ..errors import ScenarioError
 from ..validation import Where, integer, number
 
-COMMANDS = ("run", "vehicle", "validate", "modes", "sweep", "search", "compare", "bench")
+COMMANDS = ("run", "vehicle", "validate", "modes", "sweep", "search", "compare", "bench", "stats")
 EXIT_INTERNAL, EXIT_USAGE = 1, 2
 
 
