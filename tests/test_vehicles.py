@@ -350,13 +350,13 @@ def test_sprung_mass_with_wheel_mass():
 @pytest.mark.parametrize("kind, params, match", [
     ("force", {}, "force"),
     ("force", {"force": -1.0}, "force"),
-    ("force", {"force": 1e5, "mass": 3.0}, "unknown parameter 'mass'"),
+    ("force", {"force": 1e5, "mass": 3.0}, "vehicle 'force': mass: unknown key"),
     ("mass", {"mass": "heavy"}, "mass"),
     ("mass", {"mass": 0.0}, "mass"),
     ("sprung-mass", {"mass": 1.0}, "stiffness"),
     ("sprung-mass", {"mass": 1.0, "stiffness": 1.0, "damping": -1.0}, "damping"),
     ("sprung-mass", {"mass": 1.0, "stiffness": 1.0, "max_speed_kmh": 0}, "max_speed_kmh"),
-    ("scania-48t", {"mass": 1.0}, "no parameters"),
+    ("scania-48t", {"mass": 1.0}, "params path 'mass' is not in the vehicle data"),
 ])
 def test_simple_vehicle_param_errors(kind, params, match):
     with pytest.raises(ScenarioError, match=match):
@@ -389,16 +389,16 @@ def _mutated(name, fn):
 
 
 @pytest.mark.parametrize("mutate, match", [
-    (lambda d: d.update(colour="red"), "unknown key 'colour'"),
-    (lambda d: d["modules"][1].update(payload=3), r"unknown key 'modules\[1\].payload'"),
-    (lambda d: d["modules"][0]["axles"][0].update(eta=[1.0]), r"unknown key 'modules\[0\].axles\[0\].eta'"),
-    (lambda d: d["modules"][0].update(mass=-4500.0), r"'modules\[0\].mass' must be > 0"),
-    (lambda d: d["modules"][1]["axles"][2].update(mass=-1.0), r"axles\[2\].mass"),
-    (lambda d: d["modules"][0]["axles"][0].update(kind="tandem"), "must be 'solid' or 'wheel'"),
-    (lambda d: d["modules"][0]["axles"][0].update(suspension="hydro"), "'hydro' is not defined"),
-    (lambda d: d["suspensions"]["leaf"].update(k_s="stiff"), "must be a number"),
-    (lambda d: d["tyres"]["rear"].pop("k_t"), "missing required key 'tyres.rear.k_t'"),
-    (lambda d: d["hinges"][0].update(rear="dolly"), "'dolly' is not a module"),
+    (lambda d: d.update(colour="red"), "colour: unknown key"),
+    (lambda d: d["modules"][1].update(payload=3), r"modules\.1\.payload: unknown key"),
+    (lambda d: d["modules"][0]["axles"][0].update(eta=[1.0]), r"modules\.0\.axles\.0\.eta: unknown key"),
+    (lambda d: d["modules"][0].update(mass=-4500.0), r"modules\.0\.mass = -4500\.0: expected a number > 0"),
+    (lambda d: d["modules"][1]["axles"][2].update(mass=-1.0), r"axles\.2\.mass"),
+    (lambda d: d["modules"][0]["axles"][0].update(kind="tandem"), "kind = 'tandem': expected one of 'solid', 'wheel'"),
+    (lambda d: d["modules"][0]["axles"][0].update(suspension="hydro"), "suspension = 'hydro': expected a set defined in"),
+    (lambda d: d["suspensions"]["leaf"].update(k_s="stiff"), "k_s = 'stiff': expected a number"),
+    (lambda d: d["tyres"]["rear"].pop("k_t"), r"tyres\.rear\.k_t is missing"),
+    (lambda d: d["hinges"][0].update(rear="dolly"), "rear = 'dolly': expected a module name"),
     (lambda d: d.pop("hinges"), "need 1 hinges"),
     (lambda d: d.pop("max_speed_kmh"), "max_speed_kmh"),
     (lambda d: d["modules"][1].update(name="tractor"), "two modules"),

@@ -19,7 +19,10 @@ import sys
 import numpy as np
 
 from .errors import ScenarioError
-from .scenario import Scenario, load_scenario, with_overrides
+from .scenario import Scenario, load_scenario, parse_value, typed_value, with_overrides
+from .validation import Where, integer, number
+
+MAX_SWEEP_POINTS = 100_000   # points along one --param axis
 
 __all__ = ["run_sweep", "plot_sweep", "write_sweep_csv", "parse_param", "axle_spacings", "resonance_speeds"]
 
@@ -32,26 +35,16 @@ def parse_param(text: str):
     parts = rng.split(":")
     if len(parts) != 3:
         raise ScenarioError(f"--param {text!r} must be KEY=START:STOP:N")
-    try:
-        start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
-    except ValueError:
-        raise ScenarioError(f"--param {text!r}: START and STOP must be numbers and N an integer") from None
-    if n < 1:
-        raise ScenarioError(f"--param {text!r}: N = {n} must be at least 1")
+    w = Where(f"--param {key.strip()}")
+    start, stop, n = (parse_value(part.strip()) for part in parts)
+    start, stop = number(w.at("START"), start), number(w.at("STOP"), stop)
+    n = integer(w.at("N"), n, ge=1, le=MAX_SWEEP_POINTS)
     return key.strip(), start, stop, n
 
 
 def _grid(params):
     axes = [np.linspace(float(a), float(b), int(n)) for _, a, b, n in params]
     return [dict(zip([p[0] for p in params], (float(x) for x in point))) for point in itertools.product(*axes)]
-
-
-def _value(key: str, x: float):
-    """Integer-valued keys (direction, n_modes, seed ...) stay integers."""
-    last = key.rsplit(".", 1)[-1]
-    if last in ("direction", "n_modes", "seed", "n_iter") or (float(x).is_integer() and last.startswith("n_")):
-        return int(round(x))
-    return float(x)
 
 
 def axle_spacings(vehicle) -> np.ndarray:
@@ -106,7 +99,7 @@ def run_sweep(scenario, params, progress: bool = True, chunk: int = 64, override
     if isinstance(scenario, Scenario) and overrides:
         sc = with_overrides(sc, overrides)
     points = _grid(params)
-    scenarios = [with_overrides(sc, {k: _value(k, x) for k, x in p.items()}) for p in points]
+    scenarios = [with_overrides(sc, {k: typed_value(k, x) for k, x in p.items()}) for p in points]
     bar = None
     if progress:
         from tqdm import tqdm

@@ -3,36 +3,37 @@ the inline ``[bridge]`` keys (scenarios, ``vbi modes`` and the plate builder use
 from __future__ import annotations
 
 import pathlib
+from typing import NamedTuple
 
-from ..errors import ScenarioError
 from ..tomlio import read_toml
+from ..validation import NO_ORIGINS, Origins, Where, check_keys, mapping, string
 
-__all__ = ["DATA_DIR", "resolve_data_file", "merge_bridge_file"]
+__all__ = ["DATA_DIR", "MergedBridge", "resolve_data_file", "merge_bridge_file"]
 
 #: The package's data folder (``bridges/``, ``vehicles/``).
 DATA_DIR = pathlib.Path(__file__).resolve().parent.parent / "data"
 
 
-def resolve_data_file(name: str, base_dir) -> pathlib.Path:
+def resolve_data_file(name: str, base_dir, w: Where | None = None) -> pathlib.Path:
     """A ``file = ...`` path: relative to ``base_dir``, else to the package's
-    ``vbi_env/data`` folder (so ``"bridges/asvej.toml"`` always resolves)."""
+    ``vbi_env/data`` folder (so ``"bridges/asvej.toml"`` always resolves).
+    ``w`` locates the key for the message (default ``bridge.file``)."""
     for root in (pathlib.Path(base_dir), DATA_DIR):
         candidate = (root / name).expanduser()
         if candidate.exists():
             return candidate
-    raise ScenarioError(f"bridge.file = {name!r} not found (relative to {base_dir} or {DATA_DIR})")
+    raise (w or Where("bridge.file")).problem(f"{name!r} not found (relative to {base_dir} or {DATA_DIR})")
 
 
-def key_line(text: str, key: str) -> int | None:
-    """1-based line of the first ``key =`` in TOML ``text``, or None."""
-    for no, line in enumerate(text.splitlines(), start=1):
-        stripped = line.strip()
-        if stripped.startswith(f"{key} ") or stripped.startswith(f"{key}="):
-            return no
-    return None
+class MergedBridge(NamedTuple):
+    """A ``[bridge]`` table with its file merged in, and where each key came from."""
+
+    cfg: dict
+    origins: Origins
 
 
-def merge_bridge_file(cfg: dict, base_dir, allowed: set | None = None) -> dict:
+def merge_bridge_file(cfg: dict, base_dir, origins: Origins = NO_ORIGINS,
+                      allowed: set | None = None) -> MergedBridge:
     """``cfg`` with the keys of its ``file`` TOML merged in (inline keys win).
 
     Parameters
@@ -42,23 +43,34 @@ def merge_bridge_file(cfg: dict, base_dir, allowed: set | None = None) -> dict:
         (whose ``file`` is its modal data), a copy of it is returned.
     base_dir : path
         Folder the ``file`` path is relative to (else the package data folder).
+    origins : Origins
+        File/line of the keys of ``cfg`` (dotted ``bridge.<key>``).
     allowed : set or None
-        Keys the file may hold; any other raises :class:`ScenarioError`
+        Keys the file may hold; any other raises :class:`~vbi_env.errors.ScenarioError`
         naming the file and the line.
+
+    Returns
+    -------
+    MergedBridge
+        The merged table and the origins of its keys: the file's lines for
+        keys read from the file, ``origins`` for the inline ones.
 
     Notes
     -----
     The file holds the bridge keys at top level (columns as ``[[columns]]``)
     or inside a ``[bridge]`` table.
     """
+    w = Where("bridge", origins)
+    cfg = dict(mapping(w, cfg))
     if "file" not in cfg or cfg.get("model") == "modal":
-        return dict(cfg)
-    path = resolve_data_file(str(cfg["file"]), base_dir)
+        return MergedBridge(cfg, origins)
+    path = resolve_data_file(string(w.at("file"), cfg.pop("file")), base_dir, w.at("file"))
     data, text = read_toml(path, "bridge.file")
-    if isinstance(data.get("bridge"), dict):          # keys given as a [bridge] table
-        data = data["bridge"]
-    for key in data if allowed is not None else ():
-        if key not in allowed:
-            line = key_line(text, key)
-            raise ScenarioError(f"unknown bridge key {key!r} ({path}{'' if line is None else f':{line}'})")
-    return {**data, **{k: v for k, v in cfg.items() if k != "file"}}
+    if "bridge" in data:                               # keys given as a [bridge] table
+        file_origins = Origins.from_toml(path, text)
+        data = mapping(Where("bridge", file_origins), data["bridge"])
+    else:
+        file_origins = Origins.from_toml(path, text, prefix="bridge")
+    if allowed is not None:
+        check_keys(Where("bridge", file_origins), data, allowed)
+    return MergedBridge({**data, **cfg}, file_origins.over(origins))

@@ -75,6 +75,7 @@ from scipy.interpolate import CloughTocher2DInterpolator, LinearNDInterpolator, 
 from scipy.spatial import Delaunay
 
 from ..errors import ScenarioError
+from ..validation import Table, Where, choice, damping_ratios, finite_array, inside
 from .base import Effect, EFFECT_KINDS, modal_options, ModalBridge
 from .files import resolve_data_file
 from .plate import DEFAULT_DAMPING_RATIO, DEFAULT_N_MODES, damping_array
@@ -186,6 +187,10 @@ class ModalData:
 
     def validate(self) -> "ModalData":
         """Check shapes and values; sort modes by frequency.  Raises ScenarioError."""
+        for name in ("x", "y", "mass", "frequencies_hz", "shapes", "modal_mass", "flexibility",
+                     "effect_influence", "effect_modal", "length", "width", "supports_x"):
+            if getattr(self, name) is not None:
+                finite_array(Where(f"modal data {name}"), getattr(self, name), "finite values")
         n = self.x.size
         checks = [
             (self.y.shape == (n,) and self.mass.shape == (n,), "x, y, mass need one value per node"),
@@ -235,8 +240,7 @@ class ModalDataBridge(ModalBridge):
     def __init__(self, data: ModalData, n_modes: int = DEFAULT_N_MODES,
                  damping_ratio=DEFAULT_DAMPING_RATIO, quasi_static_correction: bool = True,
                  interpolation: str = "cubic"):
-        if interpolation not in INTERPOLATIONS:
-            raise ScenarioError(f"bridge.interpolation = {interpolation!r} not one of {INTERPOLATIONS}")
+        choice(Where("bridge.interpolation"), interpolation, INTERPOLATIONS)
         self.data = data.validate()
         n_modes = min(int(n_modes), data.frequencies_hz.size)
         self.length_m, self.width_m = data.length, data.width
@@ -295,13 +299,21 @@ class ModalDataBridge(ModalBridge):
         rows = self._at(d.flexibility, xp, yp)            # (P, n): I(p, node)
         return self._at(np.ascontiguousarray(rows.T), xs, ys).T
 
+    def _check_on_deck(self, effect: Effect) -> None:
+        """An effect point must lie on the deck ``[0, length] x [0, width]``."""
+        w = Where(f"effect {effect.name!r}")
+        inside(w.at("x"), effect.x_m, 0.0, self.length_m, "on the deck, 0 <= x <= length")
+        inside(w.at("y"), effect.y_m, 0.0, self.width_m, "on the deck, 0 <= y <= width")
+
     def influence(self, effect: Effect, x_m, y_m) -> np.ndarray:
+        self._check_on_deck(effect)
         if effect.kind == "deflection":
             return self.flexibility([effect.x_m], [effect.y_m], x_m, y_m)[0]
         k = self._record(effect)
         return self._at(self.data.effect_influence[k][:, None], x_m, y_m)[..., 0]
 
     def modal_effect(self, effect: Effect) -> np.ndarray:
+        self._check_on_deck(effect)
         if effect.kind == "deflection":
             return self.mode_shapes(effect.x_m, effect.y_m)
         k = self._record(effect)
@@ -404,11 +416,27 @@ def _named_columns(path: pathlib.Path, names) -> np.ndarray:
 def read_modal_data(path: pathlib.Path) -> ModalData:
     """Read an ``.npz`` file or a CSV folder (module docstring)."""
     path = pathlib.Path(path)
-    if path.is_dir():
-        return _read_csv_set(path)
-    if path.suffix == ".npz":
-        return _read_npz(path)
-    raise ScenarioError(f"modal data {path}: need an .npz file or a folder of CSV files")
+    if not path.is_dir() and path.suffix != ".npz":
+        raise ScenarioError(f"modal data {path}: need an .npz file or a folder of CSV files")
+    try:
+        return _read_csv_set(path) if path.is_dir() else _read_npz(path)
+    except ScenarioError:
+        raise
+    except (OSError, KeyError, ValueError, TypeError, UnicodeDecodeError, csv.Error) as exc:
+        # a missing CSV column, text where numbers belong, a binary CSV file ...
+        raise ScenarioError(f"modal data {path}: cannot be read ({type(exc).__name__}: {exc})") from None
+
+
+def parse_modal_config(cfg: dict, w: Where | None = None) -> dict:
+    """Check a ``[bridge]`` table of ``model = "modal"`` -> the keywords of
+    :class:`ModalDataBridge` plus ``file``.  The damping list's length is
+    checked against the modes in the file when it is read."""
+    b = Table(cfg, w or Where("bridge"), MODAL_KEYS)
+    n_modes, qsc = modal_options(cfg, DEFAULT_N_MODES, b.where)
+    damping = b.get("damping_ratio", DEFAULT_DAMPING_RATIO)
+    damping_ratios(b.where.at("damping_ratio"), damping, 1)
+    return {"file": b.string("file"), "n_modes": n_modes, "quasi_static_correction": qsc,
+            "damping_ratio": damping, "interpolation": b.choice("interpolation", INTERPOLATIONS, "cubic")}
 
 
 def load_modal_bridge(cfg: dict, base_dir) -> ModalDataBridge:
@@ -418,16 +446,9 @@ def load_modal_bridge(cfg: dict, base_dir) -> ModalDataBridge:
     ``damping_ratio``, ``n_modes``, ``quasi_static_correction``,
     ``interpolation`` ("cubic" | "linear").
     """
-    for key in cfg:
-        if key not in MODAL_KEYS:
-            raise ScenarioError(f"unknown key bridge.{key}")
-    if "file" not in cfg:
-        raise ScenarioError("bridge.file missing (model = 'modal' needs an .npz or CSV folder)")
-    n_modes, qsc = modal_options(cfg, DEFAULT_N_MODES)
-    data = read_modal_data(resolve_data_file(str(cfg["file"]), pathlib.Path(base_dir)))
-    return ModalDataBridge(data, n_modes=n_modes, quasi_static_correction=qsc,
-                           damping_ratio=cfg.get("damping_ratio", DEFAULT_DAMPING_RATIO),
-                           interpolation=cfg.get("interpolation", "cubic"))
+    options = parse_modal_config(cfg)
+    data = read_modal_data(resolve_data_file(options.pop("file"), pathlib.Path(base_dir)))
+    return ModalDataBridge(data, **options)
 
 
 # ================================================================= export

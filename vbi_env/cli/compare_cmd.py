@@ -6,7 +6,7 @@ from __future__ import annotations
 import sys
 
 from ..search.compare import find_runs, plot, run_rows, summarize
-from . import add_common
+from . import add_common, output_file
 
 
 def add_parser(sub):
@@ -17,7 +17,13 @@ def add_parser(sub):
     p.set_defaults(func=run)
 
 
+def _fmt(value, spec: str) -> str:
+    """``value`` formatted with ``spec``, or ``-`` right-aligned for None (a run without rows)."""
+    return format(value, spec) if value is not None else "-".rjust(int(spec.split(".")[0]))
+
+
 def run(args) -> dict:
+    output_file("--plot", args.plot)
     runs = find_runs(args.dirs)
     out = {"methods": summarize(runs), "runs": run_rows(runs)}
     if args.plot:
@@ -25,8 +31,8 @@ def run(args) -> dict:
     if not args.json:
         print(f"{'method':8s} {'runs':>4s} {'best mean':>10s} {'std':>8s} {'max':>8s} {'wall s':>8s}", file=sys.stdout)
         for m, s in out["methods"].items():
-            print(f"{m:8s} {s['runs']:4d} {s['best_mean']:10.4f} {s['best_std']:8.4f} {s['best_max']:8.4f} "
-                  f"{s['wall_s_mean']:8.1f}", file=sys.stdout)
+            print(f"{m:8s} {s['runs']:4d} {_fmt(s['best_mean'], '10.4f')} {_fmt(s['best_std'], '8.4f')} "
+                  f"{_fmt(s['best_max'], '8.4f')} {_fmt(s['wall_s_mean'], '8.1f')}", file=sys.stdout)
         if args.plot:
             print(f"plot: {out['plot']}", file=sys.stdout)
     return out

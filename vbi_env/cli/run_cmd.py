@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 
 from ..scenario import load_scenario, parse_sets
-from . import add_common
+from . import add_common, output_file
 
 
 def add_parser(sub):
@@ -21,6 +21,8 @@ def add_parser(sub):
 def run(args) -> dict:
     from ..simulation import simulate
 
+    output_file("--csv", args.csv)
+    output_file("--record", args.record)
     sc = load_scenario(args.scenario, parse_sets(args.set))
     result = simulate(sc, record_history=bool(args.record or args.csv))
     out = result.to_dict()

@@ -6,26 +6,27 @@ both use these functions.
 """
 from __future__ import annotations
 
-import json
 import pathlib
 
 import numpy as np
 
 from ..errors import ScenarioError
+from ..validation import read_search_history
 
 __all__ = ["find_runs", "summarize", "run_rows", "plot"]
 
 
 def find_runs(dirs) -> list[dict]:
-    """Every ``history.json`` in (or directly under, or anywhere below) ``dirs``."""
+    """Every ``history.json`` in (or directly under, or anywhere below) ``dirs``,
+    checked by :func:`vbi_env.validation.read_search_history` (ScenarioError)."""
     runs = []
     for d in dirs:
         d = pathlib.Path(d)
-        if not d.exists():
-            raise ScenarioError(f"no such folder: {d}")
+        if not d.is_dir():
+            raise ScenarioError(f"{d}: {'not a folder' if d.exists() else 'no such folder'}")
         files = [d / "history.json"] if (d / "history.json").is_file() else sorted(d.rglob("history.json"))
         for f in files:
-            data = json.loads(f.read_text(encoding="utf-8"))
+            data = read_search_history(f)
             data["path"] = str(f.parent)
             runs.append(data)
     if not runs:
@@ -68,6 +69,8 @@ def plot(runs: list[dict], path) -> str:
     colors = dict(zip(methods, plt.rcParams["axes.prop_cycle"].by_key()["color"] * 3))
     for m in methods:
         curves = [np.array([h["best"] for h in r["history"]]) for r in runs if r["method"] == m and r["history"]]
+        if not curves:
+            continue
         for c in curves:
             ax.step(np.arange(1, c.size + 1), c, where="post", color=colors[m], alpha=0.3, lw=0.8)
         n = min(c.size for c in curves)
