@@ -115,3 +115,30 @@ def test_extreme_times_are_those_of_the_history(beam):
         k = int(np.argmax(h["effect_dyn"][:, e]))
         assert h["effect_dyn"][k, e] == pytest.approx(r.effects[e]["dynamic_extreme"]) or \
             h["effect_dyn"][:, e].min() == pytest.approx(r.effects[e]["dynamic_extreme"])
+
+
+def test_both_signs_of_an_effect_at_crawl_speed():
+    """A 100 kN force crawling over the two-span Åsvej beam: the span-1 midspan
+    moment is sagging while the force is on span 1 and hogging while it is on
+    span 2.  Each side's static extreme is P times the influence line's
+    extreme of that sign, and the front axle sits at the influence line's
+    extremum when the dynamic extreme of that side occurs."""
+    from vbi_env.bridge import Effect
+
+    sc = vbi_env.load_scenario(BEAM, {"vehicles": [{"type": "force", "force": 100e3, "speed_kmh": 3.6}],
+                                      "road.approach_length": 1.0, "free_vibration": 0.0,
+                                      "search.effects": ["span1_mid_moment:negative"], "search.params": []})
+    r = vbi_env.simulate(sc, record_history=False)
+    e = next(e for e in r.effects if e["name"] == "span1_mid_moment")
+    bridge = r.system.bridge
+    x = np.linspace(0, bridge.length_m, 20001)
+    infl = bridge.influence(Effect(e["name"], e["kind"], e["x"], e["y"]), x, np.zeros_like(x)) * 100e3
+    for side, extreme, arg in (("positive", infl.max(), x[np.argmax(infl)]), ("negative", infl.min(), x[np.argmin(infl)])):
+        part = e[side]
+        # the tables interpolate the influence line linearly on a 5 cm grid: at its kink (the
+        # section itself) that cuts the peak by at most |slope jump| dx / 4 = 1.25 cm of 2.5 m
+        assert part["static_extreme"] == pytest.approx(extreme, rel=6e-3)
+        assert part["daf"] == pytest.approx(1.0, abs=5e-3)
+        assert part["front_axle_x_m"][0] == pytest.approx(arg, abs=0.02 * bridge.length_m)
+    assert e["positive"]["static_extreme"] > 0 > e["negative"]["static_extreme"]
+    assert r.objective == pytest.approx(e["negative"]["daf"])        # the objective names one side

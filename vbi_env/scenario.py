@@ -376,6 +376,18 @@ def _parse_effects(top: Table, deck) -> list:
     return effects
 
 
+EFFECT_SIDES = ("positive", "negative")
+
+
+def effect_side(name: str) -> tuple[str, str | None]:
+    """``"support1_moment:negative"`` -> ``("support1_moment", "negative")``;
+    a plain name -> ``(name, None)`` (the side of the largest static magnitude)."""
+    base, sep, side = name.rpartition(":")
+    if sep and side in EFFECT_SIDES:
+        return base, side
+    return name, None
+
+
 def _parse_search(top: Table, effect_names) -> SearchSpec:
     if "search" not in top:
         return SearchSpec()
@@ -384,7 +396,10 @@ def _parse_search(top: Table, effect_names) -> SearchSpec:
     chosen = table.get("effects", [])
     if not isinstance(chosen, list) or not all(isinstance(n, str) for n in chosen):
         raise table.where.at("effects").error(chosen, "a list of effect names")
-    unknown = [n for n in chosen if effect_names and n not in effect_names]
+    bad_side = [n for n in chosen if ":" in n and n.rpartition(":")[2] not in EFFECT_SIDES]
+    if bad_side:
+        raise table.where.at("effects").error(bad_side[0], "an effect name, optionally with ':positive' or ':negative'")
+    unknown = [n for n in chosen if effect_names and effect_side(n)[0] not in effect_names]
     if unknown:
         raise table.where.at("effects").error(unknown[0], f"one of the [[effects]] names {', '.join(effect_names)}")
     params = []

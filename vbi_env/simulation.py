@@ -14,7 +14,7 @@ import numpy as np
 
 from .bridge import Effect, build_bridge
 from .coupling.system import CoupledSystem, Placement, build_system
-from .effects.daf import daf, nanmax_or_none, peak_ratio, signed_extremes
+from .effects.daf import TINY, daf, nanmax_or_none, peak_ratio, signed_extremes
 from .errors import DivergenceError, ScenarioError
 from .road import build_road
 from .scenario import Scenario, warn_speed
@@ -178,12 +178,12 @@ def shared_roads(scenarios) -> list:
 
 
 # ---------------------------------------------------------------- envelope
-def static_envelope(system: CoupledSystem, member: int = 0, n_positions: int = 801) -> np.ndarray:
+def static_envelope(system: CoupledSystem, member: int = 0, n_positions: int = 801, both_sides: bool = False):
     """Design static envelope per effect: for each vehicle crossing alone at
     crawl speed on its lane, the extreme static effect; summed over the
     vehicles with the sign of the larger-magnitude sum (all vehicles at their
     worst positions at once - an upper bound of the simultaneous static
-    effect).  Shape (E,)."""
+    effect).  Shape (E,); ``both_sides``: the (positive, negative) envelopes."""
     V, Bt, Ef, K = system.tables.vehicle, system.tables.bridge, system.tables.effect, system.kin
     L = Bt.length
     xg = np.linspace(0.0, L, Bt.phi.shape[1])
@@ -203,7 +203,54 @@ def static_envelope(system: CoupledSystem, member: int = 0, n_positions: int = 8
             total = (vals * on * P).sum(axis=1)
             hi[e] += max(total.max(), 0.0)
             lo[e] += min(total.min(), 0.0)
-    return np.where(np.abs(hi) >= np.abs(lo), hi, lo)
+    return np.where(np.abs(hi) >= np.abs(lo), hi, lo) if not both_sides else (hi, lo)
+
+
+def front_axle_x(system: CoupledSystem, member: int, t_s: np.ndarray) -> np.ndarray:
+    """Front-axle positions x (m, bridge frame) of every vehicle of ``member``
+    at times ``t_s`` (T,): shape (T, nv)."""
+    from .coupling.system import travel_state
+
+    K = system.kin
+    t_s = np.atleast_1d(np.asarray(t_s, float))
+    out = np.empty((t_s.size, K.direction.shape[1]))
+    for k, t in enumerate(t_s):
+        times = np.full(system.batch_size, t)
+        s, _, _ = travel_state(K, times)
+        out[k] = K.x_entry[member] + K.direction[member] * s[member]
+    return out
+
+
+def side_results(system: CoupledSystem, monitor: Monitor, member: int, hi: np.ndarray, lo: np.ndarray) -> list:
+    """Per effect, the ``positive`` and ``negative`` sides (interface.md): static
+    and dynamic extreme of that sign, their DAF, the peak against the static
+    envelope of that sign, the time of the dynamic extreme and every vehicle's
+    front-axle position then."""
+    b = member
+    sides = []
+    times = np.concatenate([monitor.dyn_max_t[b], monitor.dyn_min_t[b]])
+    ok = np.isfinite(times)
+    x_front = np.full((times.size, system.kin.direction.shape[1]), np.nan)
+    if ok.any():
+        x_front[ok] = front_axle_x(system, b, times[ok])
+    E = len(system.effects)
+    for i in range(E):
+        entry = {}
+        for k, (name, st, dyn, ref) in enumerate((
+                ("positive", monitor.st_max[b, i], monitor.dyn_max[b, i], hi[i]),
+                ("negative", monitor.st_min[b, i], monitor.dyn_min[b, i], lo[i]))):
+            sign = 1.0 if name == "positive" else -1.0
+            loaded = sign * st > TINY
+            d = float(daf(st, dyn)) if loaded else np.nan
+            p = float(dyn / ref) if sign * ref > TINY else np.nan
+            row = k * E + i
+            entry[name] = {"static_extreme": float(st), "dynamic_extreme": float(dyn),
+                           "daf": None if not np.isfinite(d) else d, "peak": None if not np.isfinite(p) else p,
+                           "reference_static": float(ref),
+                           "time_s": None if not ok[row] else float(times[row]),
+                           "front_axle_x_m": None if not ok[row] else [float(v) for v in x_front[row]]}
+        sides.append(entry)
+    return sides
 
 
 # ------------------------------------------------------------------ results
@@ -241,22 +288,25 @@ def collect_results(scenarios, system: CoupledSystem, monitor: Monitor, wall_s: 
         if not (np.all(np.isfinite(dyn[b])) and np.all(np.isfinite(st[b]))):
             raise DivergenceError(f"scenario '{sc.name}' produced non-finite effects; try a smaller solver.dt")
         ref = sc.search.reference_static
+        hi, lo = static_envelope(system, b, both_sides=True)
         reference = (np.array([float(ref.get(n, np.nan)) for n in names]) if ref
-                     else static_envelope(system, b))
+                     else np.where(np.abs(hi) >= np.abs(lo), hi, lo))
+        if ref:           # a given reference fixes the sign of its side
+            hi = np.where(reference > 0, reference, hi)
+            lo = np.where(reference < 0, reference, lo)
         peaks = peak_ratio(monitor.dyn_max[b], monitor.dyn_min[b], reference)
-        chosen = [i for i, n in enumerate(names) if not sc.search.effects or n in sc.search.effects]
-        if sc.search.effects and len(chosen) != len(sc.search.effects):
-            missing = sorted(set(sc.search.effects) - set(names))
-            raise ScenarioError(f"search.effects names unknown effect(s) {missing}; effects are {names}")
+        sides = side_results(system, monitor, b, hi, lo)
         effects = [{
             "name": e.name, "kind": e.kind, "x": e.x_m, "y": e.y_m,
             "static_extreme": float(st[b, i]), "dynamic_extreme": float(dyn[b, i]),
             "daf": None if not np.isfinite(dafs[b, i]) else float(dafs[b, i]),
             "reference_static": float(reference[i]),
             "peak": None if not np.isfinite(peaks[i]) else float(peaks[i]),
+            **sides[i],
         } for i, e in enumerate(system.effects)]
-        daf_obj = nanmax_or_none(dafs[b, chosen])
-        peak_obj = nanmax_or_none(peaks[chosen])
+        daf_parts, peak_parts = objective_parts(sc, names, effects)
+        daf_obj = nanmax_or_none(daf_parts)
+        peak_obj = nanmax_or_none(peak_parts)
         hist = None
         if history is not None:
             n = int(history.count[b])
@@ -273,6 +323,25 @@ def collect_results(scenarios, system: CoupledSystem, monitor: Monitor, wall_s: 
             float(system.n_steps[b] * system.dt_s), wall_s, [float(z) for z in system.bridge.damping_ratio],
             hist, system, b))
     return out
+
+
+def objective_parts(sc: Scenario, names: list, effects: list):
+    """The DAFs and peaks the objective takes its max over: every effect, or
+    the ``search.effects`` named (``name:positive`` / ``name:negative`` for one
+    side of an effect, model-spec section 6)."""
+    from .scenario import effect_side
+
+    wanted = sc.search.effects or tuple(names)
+    dafs, peaks = [], []
+    for item in wanted:
+        name, side = effect_side(item)
+        if name not in names:
+            raise ScenarioError(f"search.effects = {item!r}: expected one of the effect names {', '.join(names)}")
+        e = effects[names.index(name)]
+        part = e if side is None else e[side]
+        dafs.append(np.nan if part["daf"] is None else part["daf"])
+        peaks.append(np.nan if part["peak"] is None else part["peak"])
+    return np.array(dafs, float), np.array(peaks, float)
 
 
 def run_system(system: CoupledSystem, record_history: bool = False):
