@@ -29,26 +29,6 @@ from ..coupling.kernels import (LANES, effect_values, lanes_of, make_stage_work_
 DIVERGENCE_LIMIT = 1e3
 
 
-class MonitorArrays(NamedTuple):
-    """The arrays of :class:`Monitor` as the kernel sees them (B members, E effects)."""
-
-    dyn_max: np.ndarray
-    dyn_min: np.ndarray
-    st_max: np.ndarray
-    st_min: np.ndarray
-    dyn_max_t: np.ndarray
-    dyn_min_t: np.ndarray
-    st_max_t: np.ndarray
-    st_min_t: np.ndarray
-    force_max_N: np.ndarray
-    force_min_N: np.ndarray
-    lift_off: np.ndarray
-    diverged_at: np.ndarray
-    last_dyn: np.ndarray
-    last_st: np.ndarray
-    last_force: np.ndarray
-
-
 @dataclass
 class Monitor:
     """Running outputs of a batch, updated in place by :func:`advance`.
@@ -89,18 +69,17 @@ class Monitor:
                    np.full(batch, -np.inf), np.full(batch, np.inf), np.zeros(batch, dtype=np.bool_),
                    np.full(batch, np.nan), np.zeros((batch, e)), np.zeros((batch, e)), np.zeros((batch, n_wheels)))
 
-    def arrays(self) -> MonitorArrays:
+    def arrays(self) -> "MonitorArrays":
         return MonitorArrays(*(getattr(self, f.name) for f in fields(self)))
 
 
-class HistoryArrays(NamedTuple):
-    time_s: np.ndarray
-    state: np.ndarray
-    wheel_force_N: np.ndarray
-    wheel_x_m: np.ndarray
-    effect_dyn: np.ndarray
-    effect_static: np.ndarray
-    count: np.ndarray
+def _arrays_tuple(name: str, cls) -> type:
+    """The NamedTuple of a dataclass's array fields, as the kernel sees them
+    (numba compiles against named tuples, not dataclasses)."""
+    return NamedTuple(name, [(f.name, np.ndarray) for f in fields(cls)])
+
+
+MonitorArrays = _arrays_tuple("MonitorArrays", Monitor)
 
 
 @dataclass
@@ -122,8 +101,11 @@ class History:
                    np.zeros((batch, capacity, n_wheels)), np.zeros((batch, capacity, n_wheels)),
                    np.zeros((batch, capacity, e)), np.zeros((batch, capacity, e)), np.zeros(batch, dtype=np.int64))
 
-    def arrays(self) -> HistoryArrays:
+    def arrays(self) -> "HistoryArrays":
         return HistoryArrays(*(getattr(self, f.name) for f in fields(self)))
+
+
+HistoryArrays = _arrays_tuple("HistoryArrays", History)
 
 
 class BlockWork(NamedTuple):
@@ -182,6 +164,17 @@ def rk4_step(y, dt, S, tp0, tph, tp1, sw, k1, k2, k3, k4, ytmp, active, lanes):
                 y[i, l] = y[i, l] + h6 * (k1[i, l] + 2.0 * k2[i, l] + 2.0 * k3[i, l] + k4[i, l])
 
 
+@nb.njit(cache=True, inline="always")
+def _track_extremes(value, t, b, e, vmax, tmax, vmin, tmin):
+    """Running max and min of ``value`` with the times they occurred."""
+    if value > vmax[b, e]:
+        vmax[b, e] = value
+        tmax[b, e] = t
+    if value < vmin[b, e]:
+        vmin[b, e] = value
+        tmin[b, e] = t
+
+
 @nb.njit(cache=True, error_model="numpy")
 def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lanes):
     """Outputs at one state of the block (``F`` evaluated at it): running
@@ -196,18 +189,8 @@ def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lane
         for e in range(ne):
             d = dyn[e, l]
             s = st[e, l]
-            if d > mon.dyn_max[b, e]:
-                mon.dyn_max[b, e] = d
-                mon.dyn_max_t[b, e] = t[l]
-            if d < mon.dyn_min[b, e]:
-                mon.dyn_min[b, e] = d
-                mon.dyn_min_t[b, e] = t[l]
-            if s > mon.st_max[b, e]:
-                mon.st_max[b, e] = s
-                mon.st_max_t[b, e] = t[l]
-            if s < mon.st_min[b, e]:
-                mon.st_min[b, e] = s
-                mon.st_min_t[b, e] = t[l]
+            _track_extremes(d, t[l], b, e, mon.dyn_max, mon.dyn_max_t, mon.dyn_min, mon.dyn_min_t)
+            _track_extremes(s, t[l], b, e, mon.st_max, mon.st_max_t, mon.st_min, mon.st_min_t)
             mon.last_dyn[b, e] = d
             mon.last_st[b, e] = s
         for w in range(nw):
