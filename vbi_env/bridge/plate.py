@@ -27,6 +27,11 @@ force), distance measured in the deck plane; on a tie the first listed wins
 moments are log-singular at point supports and under point loads: an effect
 placed on a column or on a wheel path is mesh dependent.
 
+``plate_theory = "mindlin"`` selects the thick (Reissner-Mindlin) plate:
+MITC4 elements with rotary inertia, :mod:`vbi_env.bridge.plate_mindlin`, on
+the same grid, supports and effects (``"kirchhoff"``, the default, is the thin
+plate above).
+
 The FE model (element choice, columns, mode scaling, disk cache) is in
 :mod:`vbi_env.bridge.plate_fe`.
 """
@@ -40,6 +45,7 @@ import numpy as np
 import scipy.sparse.linalg as sla
 
 from ..validation import Table, Where, damping_ratios, inside
+from . import plate_mindlin
 from .base import Effect, modal_options, ModalBridge
 from .files import DATA_DIR, merge_bridge_file  # noqa: F401  (DATA_DIR: calibration)
 from .plate_fe import Column, PlateGeometry, evaluation_matrix, node_index, plate_model, point_functional
@@ -48,11 +54,13 @@ DEFAULT_DAMPING_RATIO = 0.02
 DEFAULT_N_MODES = 3
 SOLVE_BLOCK = 16
 EDGE_KINDS = ("ends", "all")
+#: ``bridge.plate_theory``: thin Kirchhoff (BFS) or thick Reissner-Mindlin (MITC4, plate_mindlin.py).
+PLATE_THEORIES = ("kirchhoff", "mindlin")
 
 PLATE_KEYS = {
     "model", "file", "length", "width", "thickness", "E", "nu", "density",
     "mesh", "edges", "damping_ratio", "n_modes", "quasi_static_correction",
-    "columns", "point_supports",
+    "columns", "point_supports", "plate_theory",
 }
 COLUMN_KEYS = {"x", "y", "height", "section", "E", "density"}
 POINT_SUPPORT_KEYS = {"x", "y"}
@@ -83,7 +91,8 @@ class Support:
 
 
 class PlateBridge(ModalBridge):
-    """Kirchhoff plate deck on line supports, point supports and columns.
+    """Kirchhoff (or Mindlin, ``geometry.plate_theory``) plate deck on line
+    supports, point supports and columns.
 
     Parameters
     ----------
@@ -143,6 +152,8 @@ class PlateBridge(ModalBridge):
         return out
 
     def _eval(self, x, y, dx=0, dy=0):
+        if self.geometry.plate_theory == "mindlin":
+            return plate_mindlin.deflection_matrix(self.fe, x, y, dx, dy)
         return evaluation_matrix(self.fe, x, y, dx, dy)
 
     def nodal_masses(self, grid_x_m, grid_y_m) -> np.ndarray:
@@ -201,7 +212,9 @@ class PlateBridge(ModalBridge):
 
     def describe(self) -> dict:
         out = super().describe()
-        out.update(model="plate", element="BFS (Kirchhoff, C1 bicubic)",
+        element = ("MITC4 (Reissner-Mindlin, bilinear, k = 5/6, rotary inertia)"
+                   if self.geometry.plate_theory == "mindlin" else "BFS (Kirchhoff, C1 bicubic)")
+        out.update(model="plate", element=element, plate_theory=self.geometry.plate_theory,
                    mesh=list(self.geometry.mesh), n_dofs=int(self.fe.n_dofs),
                    supports_x_m=list(self.supports_x_m))
         return out
@@ -224,6 +237,9 @@ class PlateBridge(ModalBridge):
         D, nu = self.geometry.flexural_rigidity, self.geometry.nu
         if effect.kind == "reaction":
             return self._reaction_vector(self._nearest_support(x, y))
+        if self.geometry.plate_theory == "mindlin":
+            a = plate_mindlin.effect_functional(self.fe, self.geometry, effect.kind, x, y)
+            return self._static_solve(a[self._free, None])[:, 0]
         terms = {"deflection": [(1.0, 0, 0)],
                  "moment": [(-D, 2, 0), (-D * nu, 0, 2)],
                  "shear": [(-D, 3, 0), (-D, 1, 2)]}[effect.kind]
@@ -306,10 +322,12 @@ def parse_plate_config(cfg: dict, w: Where | None = None) -> tuple[PlateGeometry
     nu = b.number("nu", ge=0.0, lt=0.5)
     mesh = b.integers("mesh", (45, 8), length=2, ge=1, le=MAX_MESH_PER_AXIS)
     edges = b.choice("edges", EDGE_KINDS, "ends")
+    theory = b.choice("plate_theory", PLATE_THEORIES, "kirchhoff")
     columns = tuple(_parse_column(c, geom) for c in b.tables("columns", COLUMN_KEYS))
     points = tuple(_on_deck(p, geom) for p in b.tables("point_supports", POINT_SUPPORT_KEYS))
     n_modes, qsc = modal_options(cfg, DEFAULT_N_MODES, b.where)
-    geometry = PlateGeometry(nu=nu, mesh=mesh, edges=edges, columns=columns, point_supports=points, **geom)
+    geometry = PlateGeometry(nu=nu, mesh=mesh, edges=edges, columns=columns, point_supports=points,
+                             plate_theory=theory, **geom)
     damping = damping_ratios(b.where.at("damping_ratio"), b.get("damping_ratio", DEFAULT_DAMPING_RATIO), n_modes)
     options = {"n_modes": n_modes, "quasi_static_correction": qsc, "damping_ratio": damping}
     return geometry, options

@@ -26,6 +26,9 @@ than Mindlin: ``t / span`` is about 1/20 to 1/40 for Asvej; shear deformation
 lowers the first modes by well under 1 % (about ``(k t)^2 / 2`` with ``k`` the
 wavenumber, < 2 % at the 10th mode), less than the uncertainty of the
 calibrated geometry, and Kirchhoff plates have no shear locking to manage.
+(With the Asvej columns it is 1-5 % in the first ten modes; ``plate_theory =
+"mindlin"`` selects the Reissner-Mindlin MITC4 element of
+:mod:`vbi_env.bridge.plate_mindlin` on the same grid, supports and effects.)
 
 The mesh ``[nx, ny]`` counts elements along x and y.  Grid lines are placed
 through every column and point support (``x`` and ``y`` of each), and the
@@ -57,7 +60,7 @@ values (a load there is not on the bridge).
 Disk cache
 ----------
 Assembled matrices and eigenpairs are stored in
-``$VBI_CACHE_DIR/plate/<sha256 of geometry, material and mesh>.npz``
+``$VBI_CACHE_DIR/plate/<sha256 of geometry, material, mesh and plate theory>.npz``
 (default ``~/.cache/vbi_env``, :mod:`vbi_env.cache`); a second construction of the same deck loads
 them instead of re-assembling.  Damping, ``n_modes`` and the correction flag
 are not part of the key (more modes than cached are re-solved from the cached
@@ -137,6 +140,7 @@ class PlateGeometry:
     edges: str = "ends"
     columns: tuple[Column, ...] = ()
     point_supports: tuple[tuple[float, float], ...] = ()
+    plate_theory: str = "kirchhoff"
 
     @property
     def flexural_rigidity(self) -> float:
@@ -294,14 +298,20 @@ def assemble_plate(geom: PlateGeometry) -> PlateFE:
     and masses, and the constrained DOFs of the line and point supports."""
     from skfem import Basis, ElementQuadBFS, MeshQuad
 
+    from .plate_mindlin import assemble_mindlin
+
     xs, ys = geom.grid_lines()
     mesh = MeshQuad.init_tensor(xs, ys)
-    basis = Basis(mesh, ElementQuadBFS(), intorder=6)   # new element: V cache is per mesh
-    K, M = assemble_kirchhoff(basis, geom.flexural_rigidity, geom.nu, geom.mass_per_area)
+    if geom.plate_theory == "mindlin":
+        K, M, nodal_dofs = assemble_mindlin(mesh, geom)
+    else:
+        basis = Basis(mesh, ElementQuadBFS(), intorder=6)   # new element: V cache is per mesh
+        K, M = assemble_kirchhoff(basis, geom.flexural_rigidity, geom.nu, geom.mass_per_area)
+        nodal_dofs = basis.nodal_dofs
     ix = np.rint(np.interp(mesh.p[0], xs, np.arange(xs.size))).astype(int)
     iy = np.rint(np.interp(mesh.p[1], ys, np.arange(ys.size))).astype(int)
-    node_dofs = np.empty((xs.size, ys.size, 4), dtype=np.int64)
-    node_dofs[ix, iy, :] = basis.nodal_dofs.T
+    node_dofs = np.empty((xs.size, ys.size, nodal_dofs.shape[0]), dtype=np.int64)
+    node_dofs[ix, iy, :] = nodal_dofs.T
     k_diag, m_diag = _support_springs(geom, xs, ys, node_dofs)
     K = (K + sp.diags(k_diag)).tocsr()
     M = (M + sp.diags(m_diag)).tocsr()
@@ -405,6 +415,15 @@ def _locate(lines: np.ndarray, v: np.ndarray, side: str):
     return i, np.clip((v - lines[i]) / h, 0.0, 1.0), h
 
 
+def locate_on_deck(fe: PlateFE, x: np.ndarray, y: np.ndarray, side: str = "right"):
+    """``(inside, (ix, tx, hx), (iy, ty, hy))`` for 1-D point coordinates (m):
+    on-deck mask (1e-9 relative tolerance) and :func:`_locate` along x and y."""
+    lx, ly = fe.xs[-1], fe.ys[-1]
+    inside = ((x >= -1e-9 * lx) & (x <= lx * (1 + 1e-9))
+              & (y >= -1e-9 * ly) & (y <= ly * (1 + 1e-9)))
+    return inside, _locate(fe.xs, x, side), _locate(fe.ys, y, side)
+
+
 def evaluation_matrix(fe: PlateFE, x, y, dx: int = 0, dy: int = 0,
                       side: str = "right") -> sp.csr_matrix:
     """Sparse (P, n_dofs) matrix giving ``d^(dx+dy) w / dx^dx dy^dy`` at points.
@@ -414,11 +433,7 @@ def evaluation_matrix(fe: PlateFE, x, y, dx: int = 0, dy: int = 0,
     (beyond a 1e-9 relative tolerance) give zero rows.
     """
     x, y = np.ravel(x).astype(float), np.ravel(y).astype(float)
-    lx, ly = fe.xs[-1], fe.ys[-1]
-    inside = ((x >= -1e-9 * lx) & (x <= lx * (1 + 1e-9))
-              & (y >= -1e-9 * ly) & (y <= ly * (1 + 1e-9)))
-    ix, tx, hx = _locate(fe.xs, x, side)
-    iy, ty, hy = _locate(fe.ys, y, side)
+    inside, (ix, tx, hx), (iy, ty, hy) = locate_on_deck(fe, x, y, side)
     bx = _hermite_1d(tx, hx, dx)      # (4, P)
     by = _hermite_1d(ty, hy, dy)
     rows, cols, vals = [], [], []
