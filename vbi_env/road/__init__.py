@@ -10,6 +10,8 @@
     n_waves = 200             # cosines per track, default 200
     track_spacing = 1.8       # m, track distance of the coherence model, default 1.8
     band = [0.01, 10.0]       # cycles/m, default [0.01, 10]
+    # any profile:
+    envelopment_m = 0.24      # m in [0, 2], tyre-patch moving average (envelopment.py); 0 (default) = point contact
     # profile = "csv":
     file = "profile.csv"      # required, relative to base_dir; header x,r_left,r_right
     [[road.bumps]]            # any number of half-sine bumps on top of the profile
@@ -26,13 +28,15 @@ from dataclasses import dataclass
 
 from ..validation import Table, Where
 from .base import RoadProfile
+from .envelopment import MAX_ENVELOPMENT_M, EnvelopedRoad, envelop
 from .iso8608 import CLASS_GD_N0_M3, TRACK_MODES, ISO8608Road
 from .profiles import Bump, BumpRoad, CSVRoad, SmoothRoad
 
-__all__ = ["RoadProfile", "SmoothRoad", "Bump", "BumpRoad", "CSVRoad", "ISO8608Road", "RoadSpec", "parse_road",
-           "build_road"]
+__all__ = ["RoadProfile", "SmoothRoad", "Bump", "BumpRoad", "CSVRoad", "ISO8608Road", "EnvelopedRoad", "RoadSpec",
+           "parse_road", "build_road"]
 
 _IGNORED = {"approach_length"}
+_ANY_PROFILE = {"profile", "bumps", "envelopment_m"}
 _PROFILE_KEYS = {
     "smooth": set(),
     "iso8608": {"class", "seed", "tracks", "n_waves", "track_spacing", "band"},
@@ -44,15 +48,16 @@ _BUMP_KEYS = ("x", "length", "height")
 
 @dataclass(frozen=True)
 class RoadSpec:
-    """A checked ``[road]`` table: the profile, its options and the bumps."""
+    """A checked ``[road]`` table: the profile, its options, the bumps and the tyre patch."""
 
     profile: str
     options: dict        # iso8608: ISO8608Road keywords; csv: {"file": str}
     bumps: tuple         # of Bump
+    envelopment_m: float = 0.0   # tyre-patch length L (m); 0 = point contact
 
 
 def _check_keys(road: Table, profile: str) -> None:
-    allowed = {"profile", "bumps"} | _IGNORED | _PROFILE_KEYS[profile]
+    allowed = _ANY_PROFILE | _IGNORED | _PROFILE_KEYS[profile]
     for key in road.data:
         if key in allowed:
             continue
@@ -90,7 +95,8 @@ def parse_road(cfg: dict, w: Where | None = None) -> RoadSpec:
             raise road.where.at("band").error(list(options["band_cpm"]), "[n_min, n_max] with n_min < n_max")
     elif profile == "csv":
         options = {"file": road.string("file")}
-    return RoadSpec(profile, options, _bumps(road))
+    envelopment_m = road.number("envelopment_m", 0.0, ge=0.0, le=MAX_ENVELOPMENT_M)
+    return RoadSpec(profile, options, _bumps(road), envelopment_m)
 
 
 def build_road(cfg: dict, base_dir: pathlib.Path) -> RoadProfile:
@@ -103,4 +109,4 @@ def build_road(cfg: dict, base_dir: pathlib.Path) -> RoadProfile:
         road = CSVRoad.from_file(path if path.is_absolute() else pathlib.Path(base_dir) / path)
     else:
         road = SmoothRoad()
-    return BumpRoad(spec.bumps, base=road) if spec.bumps else road
+    return envelop(BumpRoad(spec.bumps, base=road) if spec.bumps else road, spec.envelopment_m)

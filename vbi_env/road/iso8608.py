@@ -475,14 +475,23 @@ class ISO8608Road(RoadProfile):
         -------
         GridSamples ``(heights_m (2, n), slopes (2, n))``, row = track.
         """
+        return self.sample_cosine_sums(self.coefficients, x0_m, dx_m, n)
+
+    def sample_cosine_sums(self, coefficients, x0_m: float, dx_m: float, n: int) -> GridSamples:
+        """:meth:`sample_grid` of ``r_t(x) = Re sum_k coefficients[t, k] exp(2 pi i n_k x)``:
+        other coefficients (complex, (2, n_waves)) on this road's frequencies ``n_k``,
+        e.g. the filtered ones of a tyre patch (:mod:`vbi_env.road.envelopment`)."""
         if not dx_m > 0.0 or n < 0:
             raise ValueError(f"sample_grid needs dx_m > 0 and n >= 0, got dx_m={dx_m!r}, n={n!r}")
+        coefficients = np.ascontiguousarray(coefficients, dtype=complex)
         if dx_m not in self._grid_plans:
             self._grid_plans[dx_m] = _grid_plan(self._omega, float(dx_m))
         plan = self._grid_plans[dx_m]
         if plan is None:
-            return super().sample_grid(x0_m, dx_m, n)
-        return GridSamples(*_grid_kernel(float(x0_m), float(dx_m), int(n), self._omega, self.coefficients, plan))
+            x = x0_m + dx_m * np.arange(n)
+            return GridSamples(*(np.stack([evaluate_cosine_sum(x, self._omega, c, derivative=d) for c in coefficients])
+                                 for d in (False, True)))
+        return GridSamples(*_grid_kernel(float(x0_m), float(dx_m), int(n), self._omega, coefficients, plan))
 
     def __repr__(self) -> str:
         return (f"ISO8608Road(road_class={self.road_class!r}, seed={self.seed}, tracks={self.tracks!r}, "
