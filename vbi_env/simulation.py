@@ -187,7 +187,7 @@ def static_envelope(system: CoupledSystem, member: int = 0, n_positions: int = 8
     V, Bt, Ef, K = system.tables.vehicle, system.tables.bridge, system.tables.effect, system.kin
     L = Bt.length
     xg = np.linspace(0.0, L, Bt.phi.shape[1])
-    hi = np.zeros(Ef.influence.shape[0])
+    hi = np.zeros(Ef.influence.shape[2])
     lo = np.zeros_like(hi)
     for v, sl in enumerate(system.wheel_slices):
         xi = V.wheel_xi[sl]
@@ -199,7 +199,7 @@ def static_envelope(system: CoupledSystem, member: int = 0, n_positions: int = 8
         for e in range(hi.size):
             vals = np.zeros_like(x)
             for k, line in enumerate(lines):
-                vals[:, k] = np.interp(x[:, k], xg, Ef.influence[e, line])
+                vals[:, k] = np.interp(x[:, k], xg, Ef.influence[line, :, e])
             total = (vals * on * P).sum(axis=1)
             hi[e] += max(total.max(), 0.0)
             lo[e] += min(total.min(), 0.0)

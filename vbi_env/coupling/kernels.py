@@ -212,23 +212,25 @@ def vehicle_travel(t, members, K, s_out, v_out, a_out):
     ``v = v_k e^{g tau}``, ``s = s_k + v_k (e^{g tau} - 1) / g``).
     """
     nv = s_out.shape[0]
+    n_seg, seg_t, seg_s, seg_v, seg_a, seg_g = K.n_seg, K.seg_t, K.seg_s, K.seg_v, K.seg_a, K.seg_g
     for l in range(t.shape[0]):
         b = members[l]
+        tl = t[l]
         for v in range(nv):
-            k = K.n_seg[b, v] - 1
-            while k > 0 and K.seg_t[b, v, k] > t[l]:
+            k = n_seg[b, v] - 1
+            while k > 0 and seg_t[b, v, k] > tl:
                 k -= 1
-            tau = t[l] - K.seg_t[b, v, k]
-            g = K.seg_g[b, v, k]
-            v0 = K.seg_v[b, v, k]
+            tau = tl - seg_t[b, v, k]
+            g = seg_g[b, v, k]
+            v0 = seg_v[b, v, k]
             if g != 0.0:
                 e = math.exp(g * tau)
-                s_out[v, l] = K.seg_s[b, v, k] + v0 * (e - 1.0) / g
+                s_out[v, l] = seg_s[b, v, k] + v0 * (e - 1.0) / g
                 v_out[v, l] = v0 * e
                 a_out[v, l] = g * v0 * e
             else:
-                a = K.seg_a[b, v, k]
-                s_out[v, l] = K.seg_s[b, v, k] + v0 * tau + 0.5 * a * tau * tau
+                a = seg_a[b, v, k]
+                s_out[v, l] = seg_s[b, v, k] + v0 * tau + 0.5 * a * tau * tau
                 v_out[v, l] = v0 + a * tau
                 a_out[v, l] = a
 
@@ -250,21 +252,24 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
     x_m, xdot, on_, cell, frac = tp.x_m, tp.xdot_mps, tp.on, tp.cell, tp.frac
     phi, dphi, psi = tp.phi, tp.dphi, tp.psi
     road_r, road_rp, road_x0 = K.road_r, K.road_rp, K.road_x0
+    direction, x_entry, wheel_line, wheel_track = K.direction, K.x_entry, K.wheel_line, K.wheel_track
+    road_m, road_rate = tp.road_m, tp.road_rate_mps
+    wheel_vehicle, wheel_xi = V.wheel_vehicle, V.wheel_xi
     n_road = road_r.shape[2]
     inv_dx, inv_dr, inv_road = 1.0 / Bt.dx_tab, 1.0 / Bt.dx_res, 1.0 / O.road_dx
     vehicle_travel(t, members, K, s_v, v_v, tp.accel_mps2)
     line = tp.line
     for w in range(nw):
-        veh = V.wheel_vehicle[w]
-        xi = V.wheel_xi[w]
+        veh = wheel_vehicle[w]
+        xi = wheel_xi[w]
         for l in range(W):
             b = members[l]
-            d = K.direction[b, veh]
-            x = K.x_entry[b, veh] + d * (s_v[veh, l] + xi)
+            d = direction[b, veh]
+            x = x_entry[b, veh] + d * (s_v[veh, l] + xi)
             x_m[w, l] = x
             xdot[w, l] = d * v_v[veh, l]
             on_[w, l] = 1.0 if (x >= 0.0 and x <= L) else 0.0
-            line[l] = K.wheel_line[b, w]
+            line[l] = wheel_line[b, w]
             g = min(max(x * inv_dx, 0.0), nx - 1.0)
             i = min(int(g), nx - 2)
             cell[w, l] = i
@@ -288,12 +293,12 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
                     psi[w, m, l] = on * ((1.0 - f) * psi_t[ln, i, m] + f * psi_t[ln, i + 1, m])
         for l in range(W):
             b = members[l]
-            tr = K.wheel_track[b, w]
+            tr = wheel_track[b, w]
             g = min(max((x_m[w, l] - road_x0[b]) * inv_road, 0.0), n_road - 1.0)
             i = min(int(g), n_road - 2)
             f = g - i
-            tp.road_m[w, l] = (1.0 - f) * road_r[b, tr, i] + f * road_r[b, tr, i + 1]
-            tp.road_rate_mps[w, l] = xdot[w, l] * ((1.0 - f) * road_rp[b, tr, i] + f * road_rp[b, tr, i + 1])
+            road_m[w, l] = (1.0 - f) * road_r[b, tr, i] + f * road_r[b, tr, i + 1]
+            road_rate[w, l] = xdot[w, l] * ((1.0 - f) * road_rp[b, tr, i] + f * road_rp[b, tr, i + 1])
 
 
 # ------------------------------------------------------------ wheel forces
@@ -317,6 +322,7 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
     road, road_rate = tp.road_m, tp.road_rate_mps
     bw_idx, bw_val, P, kt, ct = V.bw_idx, V.bw_val, V.static_load, V.tyre_k, V.tyre_c
     psi_sign = Bt.psi_sign
+    on_ = tp.on
     unilateral = O.unilateral
     W = lane_count(lanes, y.shape[1])
     u = sw.scratch[0]
@@ -349,7 +355,7 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
     if not solve_residual:
         for w in range(nw):
             for l in range(W):
-                f = F0[w, l] - kt[w] * ures[w, l] * tp.on[w, l]
+                f = F0[w, l] - kt[w] * ures[w, l] * on_[w, l]
                 F[w, l] = max(f, 0.0) if unilateral else f
         return
     for w in range(nw):
@@ -361,7 +367,7 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
     for w in range(nw):
         any_on = False
         for l in range(W):
-            if tp.on[w, l] != 0.0:
+            if on_[w, l] != 0.0:
                 any_on = True
         if any_on:
             act[n_act] = w
@@ -410,11 +416,14 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
     accel = tp.accel_mps2
     bs_idx, bs_val, bw_idx, bw_val = V.bs_idx, V.bs_val, V.bw_idx, V.bw_val
     minv, minv_lo, minv_hi = V.minv, V.minv_lo, V.minv_hi
+    long_gen, dof_vehicle, static_load = V.long_gen, V.dof_vehicle, V.static_load
+    spring_k, spring_c, spring_fpull, spring_fcomp = V.spring_k, V.spring_c, V.spring_fpull, V.spring_fcomp
+    omega, zeta, modal_mass = Bt.omega, Bt.zeta, Bt.modal_mass
     v_reg = O.v_reg
     off_v = nq + nm
     for i in range(nq):
-        lg = V.long_gen[i]
-        av = accel[V.dof_vehicle[i]]
+        lg = long_gen[i]
+        av = accel[dof_vehicle[i]]
         gi = gen[i]
         for l in range(W):
             gi[l] = lg * av[l]
@@ -432,7 +441,7 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
             for l in range(W):
                 ext[l] += val * yk[l]
                 rate[l] += val * vk[l]
-        ks, cs, fp, fc = V.spring_k[e], V.spring_c[e], V.spring_fpull[e], V.spring_fcomp[e]
+        ks, cs, fp, fc = spring_k[e], spring_c[e], spring_fpull[e], spring_fcomp[e]
         for l in range(W):
             ext[l] = ks * ext[l] + cs * rate[l] + friction_force(rate[l], fp, fc, v_reg)
         for c in range(bs_idx.shape[1]):
@@ -442,7 +451,7 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
             for l in range(W):
                 gk[l] -= val * ext[l]
     for w in range(nw):
-        P = V.static_load[w]
+        P = static_load[w]
         Fw = F[w]
         for c in range(bw_idx.shape[1]):
             val = bw_val[w, c]
@@ -463,9 +472,9 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
                 dv[l] += mic * gc[l]
     load = sw.scratch[0]
     for j in range(nm):
-        w2 = Bt.omega[j] ** 2
-        c2 = 2.0 * Bt.zeta[j] * Bt.omega[j]
-        inv_m = 1.0 / Bt.modal_mass[j]
+        w2 = omega[j] ** 2
+        c2 = 2.0 * zeta[j] * omega[j]
+        inv_m = 1.0 / modal_mass[j]
         for l in range(W):
             load[l] = 0.0
         for w in range(nw):
@@ -482,28 +491,40 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
 @nb.njit(cache=True, error_model="numpy", fastmath=FAST)
 def effect_values(y, members, S, K, tp, F, dyn, stat, lanes):
     """Dynamic and static (crawl) values (E, W) of every effect at states ``y``
-    with wheel forces ``F`` (nw, W) and the time part ``tp`` of that time."""
+    with wheel forces ``F`` (nw, W) and the time part ``tp`` of that time.
+
+    The effect tables are laid out (line, x, effect), so one table cell of a
+    wheel holds every effect's value side by side."""
     V, Bt, Ef = S.vehicle, S.bridge, S.effect
     nq = V.minv.shape[0]
     nm = Bt.omega.shape[0]
     nw = V.wheel_xi.shape[0]
+    ne = Ef.modal.shape[0]
     W = lane_count(lanes, y.shape[1])
-    for e in range(Ef.modal.shape[0]):
+    res, inf = Ef.residual, Ef.influence
+    for e in range(ne):
         for l in range(W):
             val = 0.0
             for j in range(nm):
                 val += y[nq + j, l] * Ef.modal[e, j]
             dyn[e, l] = val
             stat[e, l] = 0.0
-        for w in range(nw):
-            P = V.static_load[w]
-            for l in range(W):
-                line = K.wheel_line[members[l], w]
-                i = tp.cell[w, l]
-                f = tp.frac[w, l]
-                on = tp.on[w, l]
-                dyn[e, l] += on * F[w, l] * ((1.0 - f) * Ef.residual[e, line, i] + f * Ef.residual[e, line, i + 1])
-                stat[e, l] += on * P * ((1.0 - f) * Ef.influence[e, line, i] + f * Ef.influence[e, line, i + 1])
+    for w in range(nw):
+        P = V.static_load[w]
+        for l in range(W):
+            on = tp.on[w, l]
+            if on == 0.0:
+                continue
+            line = K.wheel_line[members[l], w]
+            i = tp.cell[w, l]
+            f = tp.frac[w, l]
+            a = F[w, l] * (1.0 - f)
+            c = F[w, l] * f
+            pa = P * (1.0 - f)
+            pc = P * f
+            for e in range(ne):
+                dyn[e, l] += a * res[line, i, e] + c * res[line, i + 1, e]
+                stat[e, l] += pa * inf[line, i, e] + pc * inf[line, i + 1, e]
 
 
 # ------------------------------------------------------------- cost model

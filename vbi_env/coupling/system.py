@@ -68,8 +68,8 @@ class EffectTables(NamedTuple):
     """Per effect: modal effects and the exact residual / static influence lines."""
 
     modal: np.ndarray           # (E, N) E_j
-    residual: np.ndarray        # (E, n_lines, n_x) R_E
-    influence: np.ndarray       # (E, n_lines, n_x) I_E
+    residual: np.ndarray        # (n_lines, n_x, E) R_E
+    influence: np.ndarray       # (n_lines, n_x, E) I_E
 
 
 class SolverOptions(NamedTuple):
@@ -538,7 +538,8 @@ def bridge_tables(bridge, lines: WheelLines, effects, tyre_k_max: float, table_d
         modal_mass=np.asarray(bridge.modal_mass, float), length=float(L), dx_tab=float(xg[1] - xg[0]),
         phi=phi, dphi=dphi, dx_res=float(L / (residual_points - 1)),
         psi=np.ascontiguousarray(modes.shapes[:, :, :rank]), psi_sign=modes.signs[:rank].copy())
-    return bt, EffectTables(mod_e, res_e, inf_e), modes
+    return bt, EffectTables(mod_e, np.ascontiguousarray(res_e.transpose(1, 2, 0)),
+                            np.ascontiguousarray(inf_e.transpose(1, 2, 0))), modes
 
 
 def vehicle_tables(vehicles: list[VehicleModel]) -> tuple[VehicleTables, dict]:

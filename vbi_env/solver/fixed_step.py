@@ -165,14 +165,13 @@ def rk4_step(y, dt, S, tp0, tph, tp1, sw, k1, k2, k3, k4, ytmp, active, lanes):
 
 
 @nb.njit(cache=True, inline="always")
-def _track_extremes(value, t, b, e, vmax, tmax, vmin, tmin):
-    """Running max and min of ``value`` with the times they occurred."""
-    if value > vmax[b, e]:
-        vmax[b, e] = value
-        tmax[b, e] = t
-    if value < vmin[b, e]:
-        vmin[b, e] = value
-        tmin[b, e] = t
+def _extremes(value, t, vmax, tmax, vmin, tmin):
+    """Running ``(max, its time, min, its time)`` updated with ``value`` at ``t``."""
+    if value > vmax:
+        vmax, tmax = value, t
+    if value < vmin:
+        vmin, tmin = value, t
+    return vmax, tmax, vmin, tmin
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -182,31 +181,42 @@ def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lane
     effect_values(yb, members, S, K, tp, F, dyn, st, lanes)
     ne = dyn.shape[0]
     nw = F.shape[0]
+    dmax, dmax_t, dmin, dmin_t = mon.dyn_max, mon.dyn_max_t, mon.dyn_min, mon.dyn_min_t
+    smax, smax_t, smin, smin_t = mon.st_max, mon.st_max_t, mon.st_min, mon.st_min_t
+    last_dyn, last_st, last_force = mon.last_dyn, mon.last_st, mon.last_force
+    fmax, fmin, lift = mon.force_max_N, mon.force_min_N, mon.lift_off
+    on = tp.on
     for l in range(len(lanes)):
         if not live[l]:
             continue
         b = members[l]
+        tl = t[l]
         for e in range(ne):
             d = dyn[e, l]
             s = st[e, l]
-            _track_extremes(d, t[l], b, e, mon.dyn_max, mon.dyn_max_t, mon.dyn_min, mon.dyn_min_t)
-            _track_extremes(s, t[l], b, e, mon.st_max, mon.st_max_t, mon.st_min, mon.st_min_t)
-            mon.last_dyn[b, e] = d
-            mon.last_st[b, e] = s
+            dmax[b, e], dmax_t[b, e], dmin[b, e], dmin_t[b, e] = _extremes(
+                d, tl, dmax[b, e], dmax_t[b, e], dmin[b, e], dmin_t[b, e])
+            smax[b, e], smax_t[b, e], smin[b, e], smin_t[b, e] = _extremes(
+                s, tl, smax[b, e], smax_t[b, e], smin[b, e], smin_t[b, e])
+            last_dyn[b, e] = d
+            last_st[b, e] = s
+        hi = fmax[b]
+        lo = fmin[b]
+        lifted = lift[b]
         for w in range(nw):
             f = F[w, l]
-            mon.last_force[b, w] = f
-            if tp.on[w, l] == 1.0:
-                if f > mon.force_max_N[b]:
-                    mon.force_max_N[b] = f
-                if f < mon.force_min_N[b]:
-                    mon.force_min_N[b] = f
-                if f <= 0.0:
-                    mon.lift_off[b] = True
+            last_force[b, w] = f
+            if on[w, l] == 1.0:
+                hi = max(hi, f)
+                lo = min(lo, f)
+                lifted = lifted or f <= 0.0
+        fmax[b] = hi
+        fmin[b] = lo
+        lift[b] = lifted
         if record:
             r = hist.count[b]
             if r < hist.time_s.shape[1]:
-                hist.time_s[b, r] = t[l]
+                hist.time_s[b, r] = tl
                 for i in range(yb.shape[0]):
                     hist.state[b, r, i] = yb[i, l]
                 for w in range(nw):
