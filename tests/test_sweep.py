@@ -68,3 +68,23 @@ def test_cli_sweep_json(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "vbi_env.cli", "sweep", str(SCENARIOS / "asvej_beam_scania.toml"),
                           "--param", f"{KEY}=80:90", "--json"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
+
+
+def test_tied_keys_set_every_key(tmp_path):
+    """A comma-separated --param key sets all its keys to the grid value: a
+    tied speed sweep of two Scanias equals single runs with both speeds set."""
+    sc = load_scenario(SCENARIOS / "asvej_beam_scania_scania_same.toml", FAST)
+    tied = "vehicles.0.speed_kmh,vehicles.1.speed_kmh"
+    assert parse_param(tied + "=50:80:2")[0] == tied
+    out = run_sweep(sc, [(tied, 50.0, 80.0, 2)], progress=False)
+    for r in out["rows"]:
+        single = simulate(with_overrides(sc, {"vehicles.0.speed_kmh": r[tied], "vehicles.1.speed_kmh": r[tied]}),
+                          record_history=False)
+        assert abs(r["daf_max"] - single.daf_max) <= 1e-9
+    lead_only = simulate(with_overrides(sc, {"vehicles.0.speed_kmh": 80.0}), record_history=False)
+    assert abs(out["rows"][1]["daf_max"] - lead_only.daf_max) > 1e-6
+    assert {r["key"] for r in out["resonance"]} == {tied}
+    from vbi_env.errors import ScenarioError
+
+    with pytest.raises(ScenarioError):
+        parse_param("vehicles.0.speed_kmh,=50:80:2")

@@ -24,14 +24,27 @@ from .validation import Where, integer, number
 
 MAX_SWEEP_POINTS = 100_000   # points along one --param axis
 
-__all__ = ["run_sweep", "plot_sweep", "write_sweep_csv", "parse_param", "axle_spacings", "resonance_speeds"]
+__all__ = ["run_sweep", "plot_sweep", "write_sweep_csv", "parse_param", "tied_keys", "axle_spacings",
+           "resonance_speeds"]
+
+
+def tied_keys(key: str) -> list[str]:
+    """The scenario keys one swept axis sets: ``"a,b"`` ties ``a`` and ``b``
+    to the same value (e.g. the speeds of all vehicles of a platoon)."""
+    keys = [k.strip() for k in str(key).split(",")]
+    if not all(keys):
+        raise ScenarioError(f"--param {key!r}: empty key in a comma-separated list of tied keys")
+    return keys
 
 
 def parse_param(text: str):
-    """``"vehicles.0.speed_kmh=10:90:41"`` -> ``("vehicles.0.speed_kmh", 10.0, 90.0, 41)``."""
+    """``"vehicles.0.speed_kmh=10:90:41"`` -> ``("vehicles.0.speed_kmh", 10.0, 90.0, 41)``.
+    KEY may list tied keys, ``"vehicles.1.gap_m,vehicles.2.gap_m=5:40:8"``
+    (:func:`tied_keys`); the row and the plot keep the text as given."""
     if "=" not in text:
         raise ScenarioError(f"--param {text!r} must be KEY=START:STOP:N")
     key, rng = text.split("=", 1)
+    tied_keys(key)
     parts = rng.split(":")
     if len(parts) != 3:
         raise ScenarioError(f"--param {text!r} must be KEY=START:STOP:N")
@@ -62,7 +75,7 @@ def resonance_speeds(f1_hz: float, vehicles, params) -> list:
     out = []
     f1 = float(f1_hz)
     for key, *_ in params:
-        m = re.fullmatch(r"vehicles\.(\d+)\.speed_(kmh|mps)", key)
+        m = next(filter(None, (re.fullmatch(r"vehicles\.(\d+)\.speed_(kmh|mps)", k) for k in tied_keys(key))), None)
         if not m:
             continue
         v = int(m.group(1))
@@ -99,7 +112,8 @@ def run_sweep(scenario, params, progress: bool = True, chunk: int = 64, override
     if isinstance(scenario, Scenario) and overrides:
         sc = with_overrides(sc, overrides)
     points = _grid(params)
-    scenarios = [with_overrides(sc, {k: typed_value(k, x) for k, x in p.items()}) for p in points]
+    scenarios = [with_overrides(sc, {k: typed_value(k, x) for key, x in p.items() for k in tied_keys(key)})
+                 for p in points]
     bar = None
     if progress:
         from tqdm import tqdm
@@ -147,6 +161,9 @@ def write_sweep_csv(rows, path) -> pathlib.Path:
 
 
 def _label(key: str) -> str:
+    keys = tied_keys(key)
+    if len(keys) > 1:
+        return f"{_label(keys[0])} (tied: {', '.join(keys[1:])})"
     m = re.fullmatch(r"vehicles\.(\d+)\.speed_kmh", key)
     if m:
         return f"speed of vehicle {m.group(1)} (km/h)"
