@@ -100,19 +100,27 @@ def table_rows(seed: int) -> list[str]:
     return lines
 
 
-def convergence_report(cell_a: dict, cell_b: dict) -> dict:
-    """std_error at N and 4N of seed A, and seed B's p95 against seed A's p95_ci."""
-    conv = {c["runs"]: c for c in cell_a["convergence"]}
-    pairs = []
-    for n in sorted(conv):
-        if 4 * n in conv:
-            pairs.append({"N": n, "std_error_N": conv[n]["std_error"], "std_error_4N": conv[4 * n]["std_error"],
-                          "ratio": conv[n]["std_error"] / conv[4 * n]["std_error"]})
+def convergence_report(cell_a: dict, cell_b: dict, ns=(16, 32, 64)) -> dict:
+    """Standard error of the mean of ``daf_max`` over the first N and 4N runs of
+    seed A (1/sqrt(N) predicts the ratio 2), and seed B's p95 against seed A's p95_ci."""
+    import numpy as np
+
+    x = np.asarray(cell_a["daf_max_runs"], float)
+
+    def std_error(n: int) -> float:
+        return float(x[:n].std(ddof=1) / np.sqrt(n))
+
+    pairs = [{"N": n, "std_error_N": std_error(n), "std_error_4N": std_error(4 * n),
+              "ratio": std_error(n) / std_error(4 * n)} for n in ns if 4 * n <= x.size]
+    conv = [c for c in cell_a["convergence"] if c["runs"] >= ns[0]]
+    slope = np.polyfit(np.log([c["runs"] for c in conv]), np.log([c["std_error"] for c in conv]), 1)[0]
     lo, hi = cell_a["daf_max"]["p95_ci"]
     p95_b = cell_b["daf_max"]["p95"]
-    return {"pairs_N_4N": pairs, "p95_a": cell_a["daf_max"]["p95"],
-            "p95_ci_a": [lo, hi], "p95_b": p95_b, "b_inside_a": bool(lo <= p95_b <= hi),
-            "mean_a": cell_a["daf_max"]["mean"], "mean_b": cell_b["daf_max"]["mean"]}
+    return {"pairs_N_4N": pairs, "loglog_slope_std_error": float(slope), "p95_a": cell_a["daf_max"]["p95"], "p95_ci_a": [lo, hi], "p95_b": p95_b,
+            "p95_ci_b": cell_b["daf_max"]["p95_ci"], "b_inside_a": bool(lo <= p95_b <= hi),
+            "mean_a": cell_a["daf_max"]["mean"], "mean_b": cell_b["daf_max"]["mean"],
+            "gumbel_a": cell_a["daf_max"]["characteristic"]["value"],
+            "gumbel_b": cell_b["daf_max"]["characteristic"]["value"]}
 
 
 def main(argv=None) -> None:
@@ -140,7 +148,7 @@ def main(argv=None) -> None:
     elif args.cmd == "convergence":
         a, b = (Cell(args.vehicle, args.road_class, args.speed_kmh, s) for s in args.seeds)
         out_a = run_cell(a, args.runs, plot=ROOT / "docs" / "mc_convergence.png")
-        out_b = run_cell(b, args.runs)
+        out_b = run_cell(b, args.runs, plot=ROOT / "docs" / "mc_convergence_seed2.png")
         rep = convergence_report(out_a, out_b)
         (LOG_DIR / "convergence_report.json").write_text(json.dumps(rep, indent=1))
         print(json.dumps(rep, indent=1))
