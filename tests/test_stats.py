@@ -187,3 +187,50 @@ def test_vary_simple_vehicle_params_linear_response():
         assert np.ptp(ratio) <= 1e-9 * np.abs(ratio).max()
         dafs = np.array([r[f"{name}.daf"] for r in res.rows])
         assert np.ptp(dafs) <= 1e-12 * dafs.max()           # the DAF does not depend on the force
+
+
+
+CHEAP_TOML = """name = "cheap-beam-sprung-mass"
+free_vibration = 0.2
+[bridge]
+model = "beam"
+spans = [20.0]
+EI = 1.0e10
+mass_per_length = 10000.0
+width = 10.0
+damping_ratio = 0.02
+n_modes = 2
+quasi_static_correction = true
+[road]
+profile = "iso8608"
+class = "C"
+seed = 3
+approach_length = 2.0
+[solver]
+dt = 0.002
+[[vehicles]]
+type = "sprung-mass"
+mass = 20000.0
+stiffness = 4.0e6
+damping = 2.0e4
+speed_kmh = 60.0
+"""
+
+
+def test_resume_ignores_path_spelling_and_int_vs_float(tmp_path, monkeypatch):
+    """The same scenario by a relative or an absolute path, with a key set to
+    60 or 60.0, is one study: the second call resumes instead of refusing;
+    another value is still another study."""
+    from vbi_env.scenario import load_scenario
+
+    (tmp_path / "sc").mkdir()
+    (tmp_path / "sc" / "cheap.toml").write_text(CHEAP_TOML)
+    monkeypatch.chdir(tmp_path)
+    first = monte_carlo(load_scenario("sc/cheap.toml", {"vehicles.0.speed_kmh": 60}), 3, seed=2, progress=False,
+                        out_dir="mc")
+    again = monte_carlo(load_scenario(str(tmp_path / "sc" / "cheap.toml"), {"vehicles.0.speed_kmh": 60.0}), 5,
+                        seed=2, progress=False, out_dir=tmp_path / "mc")
+    assert again.rows[:3] == first.rows and again.runs == 5
+    with pytest.raises(ScenarioError, match="another study"):
+        monte_carlo(load_scenario("sc/cheap.toml", {"vehicles.0.speed_kmh": 61}), 6, seed=2, progress=False,
+                    out_dir="mc")

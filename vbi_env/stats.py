@@ -390,8 +390,21 @@ def write_runs_csv(rows, path) -> pathlib.Path:
     return atomic_write_text(path, buf.getvalue())
 
 
+def _canonical(value):
+    """``value`` with every int (not bool) as float: ``--set speed_kmh=60`` and
+    ``60.0`` give the same scenario, so they must give the same study hash."""
+    if isinstance(value, dict):
+        return {k: _canonical(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_canonical(v) for v in value]
+    if isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
 def _study_meta(sc: Scenario, seed: int, varies, fixed_road: bool) -> dict:
-    raw = json.dumps([sc.raw, str(sc.base_dir)], sort_keys=True, default=str)
+    # the absolute base folder: the same scenario given by a relative or an absolute path is one study
+    raw = json.dumps([_canonical(sc.raw), str(pathlib.Path(sc.base_dir).resolve())], sort_keys=True, default=str)
     return {"scenario": sc.name, "scenario_sha256": hashlib.sha256(raw.encode()).hexdigest(), "seed": int(seed),
             "vary": [f"{v.key}={v.dist.text}" for v in varies], "fixed_road": bool(fixed_road)}
 
