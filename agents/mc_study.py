@@ -82,7 +82,7 @@ def table_rows(seed: int) -> list[str]:
     import numpy as np
 
     head = ("| vehicle | km/h | class | N | daf_max mean | p95 [95 % CI] | p99 | Gumbel 5 % | P(>1.25) "
-            "| span 1 moment DAF mean / p95 | support moment DAF mean / p95 | wall s |")
+            "| span 1 moment DAF mean / p95 | support moment DAF mean / p95 |")
     lines = [head, "|" + " --- |" * (head.count("|") - 1)]
     for cell in grid_cells(seed):
         path = LOG_DIR / f"{cell.name}.json"
@@ -95,8 +95,7 @@ def table_rows(seed: int) -> list[str]:
         lines.append(f"| {cell.vehicle} | {cell.speed_kmh:g} | {cell.road_class} | {out['runs']} | {d['mean']:.3f} "
                      f"| {d['p95']:.3f} [{d['p95_ci'][0]:.3f}, {d['p95_ci'][1]:.3f}] | {d['p99']:.3f} "
                      f"| {d['characteristic']['value']:.3f} | {np.mean(x > DANISH_DAF):.2f} "
-                     f"| {m['mean']:.3f} / {m['p95']:.3f} | {s['mean']:.3f} / {s['p95']:.3f} "
-                     f"| {out['wall_time_s']:.0f} |")
+                     f"| {m['mean']:.3f} / {m['p95']:.3f} | {s['mean']:.3f} / {s['p95']:.3f} |")
     return lines
 
 
@@ -148,7 +147,7 @@ def main(argv=None) -> None:
     elif args.cmd == "convergence":
         a, b = (Cell(args.vehicle, args.road_class, args.speed_kmh, s) for s in args.seeds)
         out_a = run_cell(a, args.runs, plot=ROOT / "docs" / "mc_convergence.png")
-        out_b = run_cell(b, args.runs, plot=ROOT / "docs" / "mc_convergence_seed2.png")
+        out_b = run_cell(b, args.runs)
         rep = convergence_report(out_a, out_b)
         (LOG_DIR / "convergence_report.json").write_text(json.dumps(rep, indent=1))
         print(json.dumps(rep, indent=1))
