@@ -8,6 +8,7 @@ Each cell is one :func:`vbi_env.stats.monte_carlo` study with its own folder
     PYTHONPATH=$PWD python agents/mc_study.py convergence --runs 256 --seeds 1 2
     PYTHONPATH=$PWD python agents/mc_study.py pool --runs 64 --seed 3
     PYTHONPATH=$PWD python agents/mc_study.py table
+    PYTHONPATH=<main snapshot> python agents/mc_study.py grid --classes B C --tag env024 --set road.envelopment_m=0.24
 """
 from __future__ import annotations
 
@@ -17,8 +18,7 @@ import pathlib
 import sys
 from dataclasses import dataclass
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+ROOT = pathlib.Path(__file__).resolve().parents[1]   # vbi_env comes from PYTHONPATH (a worktree or a snapshot)
 
 LOG_DIR = ROOT / "logs" / "mc"
 CLASSES = ("A", "B", "C")
@@ -40,6 +40,7 @@ class Cell:
     speed_kmh: float
     seed: int
     tag: str = ""
+    extra: tuple = ()          # further (key, value) overrides, e.g. (("road.envelopment_m", 0.24),)
 
     @property
     def name(self) -> str:
@@ -51,7 +52,8 @@ class Cell:
 
     @property
     def overrides(self) -> dict:
-        return {"road.profile": "iso8608", "road.class": self.road_class, "vehicles.0.speed_kmh": self.speed_kmh}
+        return {"road.profile": "iso8608", "road.class": self.road_class, "vehicles.0.speed_kmh": self.speed_kmh,
+                **dict(self.extra)}
 
 
 def run_cell(cell: Cell, runs: int, vary=(), chunk: int = 16, plot: pathlib.Path | None = None) -> dict:
@@ -69,22 +71,22 @@ def run_cell(cell: Cell, runs: int, vary=(), chunk: int = 16, plot: pathlib.Path
     return out
 
 
-def grid_cells(seed: int) -> list[Cell]:
-    return [Cell(v, c, s, seed) for v, (_, speeds) in VEHICLES.items() for c in CLASSES for s in speeds]
+def grid_cells(seed: int, tag: str = "", extra: tuple = (), classes=CLASSES) -> list[Cell]:
+    return [Cell(v, c, s, seed, tag, extra) for v, (_, speeds) in VEHICLES.items() for c in classes for s in speeds]
 
 
 def _effect(out: dict, name: str) -> dict:
     return next(e for e in out["effects"] if e["name"] == name)
 
 
-def table_rows(seed: int) -> list[str]:
+def table_rows(seed: int, tag: str = "", classes=CLASSES) -> list[str]:
     """Markdown rows of the grid table from the stored summaries."""
     import numpy as np
 
     head = ("| vehicle | km/h | class | N | daf_max mean | p95 [95 % CI] | p99 | Gumbel 5 % | P(>1.25) "
             "| span 1 moment DAF mean / p95 | support moment DAF mean / p95 |")
     lines = [head, "|" + " --- |" * (head.count("|") - 1)]
-    for cell in grid_cells(seed):
+    for cell in grid_cells(seed, tag, classes=classes):
         path = LOG_DIR / f"{cell.name}.json"
         if not path.exists():
             continue
@@ -96,6 +98,33 @@ def table_rows(seed: int) -> list[str]:
                      f"| {d['p95']:.3f} [{d['p95_ci'][0]:.3f}, {d['p95_ci'][1]:.3f}] | {d['p99']:.3f} "
                      f"| {d['characteristic']['value']:.3f} | {np.mean(x > DANISH_DAF):.2f} "
                      f"| {m['mean']:.3f} / {m['p95']:.3f} | {s['mean']:.3f} / {s['p95']:.3f} |")
+    return lines
+
+
+def paired_rows(seed: int, tag: str, classes=CLASSES) -> list[str]:
+    """Markdown rows: each cell of variant ``tag`` against the base cell on the same
+    roads (same seed: run k has the same road seed in both), with the paired mean
+    difference of ``daf_max`` and its standard error."""
+    import numpy as np
+
+    head = ("| vehicle | km/h | class | N | daf_max mean: point / patch | p95: point / patch "
+            "| Gumbel 5 %: point / patch | paired mean difference +- s.e. | P(>1.25): point / patch |")
+    lines = [head, "|" + " --- |" * (head.count("|") - 1)]
+    for cell in grid_cells(seed, tag, classes=classes):
+        base = Cell(cell.vehicle, cell.road_class, cell.speed_kmh, seed)
+        paths = [LOG_DIR / f"{c.name}.json" for c in (base, cell)]
+        if not all(p.exists() for p in paths):
+            continue
+        a, b = (json.loads(p.read_text()) for p in paths)
+        n = min(a["runs"], b["runs"])
+        xa, xb = (np.asarray(o["daf_max_runs"][:n], float) for o in (a, b))
+        d = xb - xa
+        lines.append(f"| {cell.vehicle} | {cell.speed_kmh:g} | {cell.road_class} | {n} "
+                     f"| {a['daf_max']['mean']:.3f} / {b['daf_max']['mean']:.3f} "
+                     f"| {a['daf_max']['p95']:.3f} / {b['daf_max']['p95']:.3f} "
+                     f"| {a['daf_max']['characteristic']['value']:.3f} / {b['daf_max']['characteristic']['value']:.3f} "
+                     f"| {d.mean():+.4f} +- {d.std(ddof=1) / np.sqrt(n):.4f} "
+                     f"| {np.mean(xa > DANISH_DAF):.2f} / {np.mean(xb > DANISH_DAF):.2f} |")
     return lines
 
 
@@ -128,6 +157,9 @@ def main(argv=None) -> None:
     g = sub.add_parser("grid")
     g.add_argument("--runs", type=int, default=64)
     g.add_argument("--seed", type=int, default=1)
+    g.add_argument("--classes", nargs="+", default=CLASSES)
+    g.add_argument("--tag", default="", help="added to the cell names (folders) of a variant")
+    g.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a further override")
     c = sub.add_parser("convergence")
     c.add_argument("--runs", type=int, default=256)
     c.add_argument("--seeds", type=int, nargs=2, default=(11, 12))
@@ -139,10 +171,15 @@ def main(argv=None) -> None:
     q.add_argument("--seed", type=int, default=3)
     t = sub.add_parser("table")
     t.add_argument("--seed", type=int, default=1)
+    t.add_argument("--classes", nargs="+", default=CLASSES)
+    t.add_argument("--tag", default="")
+    t.add_argument("--paired", action="store_true", help="the --tag variant against the base cells")
     args = p.parse_args(argv)
     LOG_DIR.mkdir(parents=True, exist_ok=True)
     if args.cmd == "grid":
-        for cell in grid_cells(args.seed):
+        from vbi_env.scenario import parse_sets
+
+        for cell in grid_cells(args.seed, args.tag, tuple(parse_sets(args.set).items()), args.classes):
             run_cell(cell, args.runs)
     elif args.cmd == "convergence":
         a, b = (Cell(args.vehicle, args.road_class, args.speed_kmh, s) for s in args.seeds)
@@ -155,7 +192,8 @@ def main(argv=None) -> None:
         cell = Cell("scania", "B", 60.0, args.seed, tag="pool")
         run_cell(cell, args.runs, vary=POOL_VARY, plot=ROOT / "docs" / "mc_scania_pool.png")
     else:
-        print("\n".join(table_rows(args.seed)))
+        rows = paired_rows if args.paired else table_rows
+        print("\n".join(rows(args.seed, args.tag, args.classes)))
 
 
 if __name__ == "__main__":
