@@ -101,6 +101,7 @@ import numpy as np
 from ..errors import ScenarioError
 from .model import VehicleModel
 from .schema import VehicleSpec, parse_vehicle
+from .longitudinal import full_longitudinal_forces
 from .static_loads import solve_static_loads
 
 
@@ -251,6 +252,8 @@ def assemble_spec(spec: VehicleSpec) -> VehicleModel:
     loads = solve_static_loads(spec)
     xi, eta = wheel_positions(spec)
     wheel_names = tuple(f"{a.name}/{side}" for a in spec.axles for side in a.tyre_names)
+    module_base = _dof_layout(spec)[2]
+    q_long = full_longitudinal_forces(spec, T.shape[0], module_base, loads.wheel_loads_N)
     springs = lambda f: _per_element(spec, f"suspension.{f}", "spring_eta_m")  # noqa: E731
     tyres = lambda f: _per_element(spec, f"tyre.{f}", "tyre_eta_m")  # noqa: E731
     return VehicleModel(
@@ -273,6 +276,9 @@ def assemble_spec(spec: VehicleSpec) -> VehicleModel:
         wheel_names=wheel_names,
         axle_loads_kg=loads.axle_loads_kg,
         hinge_loads_kg=loads.hinge_loads_kg,
+        longitudinal_gen_N_per_mps2=T.T @ q_long,
+        max_traction_mps2=spec.longitudinal.max_traction_mps2,
+        max_braking_mps2=spec.longitudinal.max_braking_mps2,
     )
 
 

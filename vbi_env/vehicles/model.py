@@ -48,6 +48,10 @@ class VehicleModel:
     max_speed_mps : float
     axle_loads_kg : dict name -> static axle load (kg), for reporting
     hinge_loads_kg : dict name -> static hinge force (kg), for reporting
+    longitudinal_gen_N_per_mps2 : (n_dof,) generalised force per unit longitudinal
+        acceleration (N or N m per m/s^2; model-spec 2.5, :mod:`.longitudinal`);
+        zeros: no load transfer
+    max_traction_mps2, max_braking_mps2 : the type's acceleration limits (m/s^2, > 0)
     wheel_names : tuple of str (e.g. "trailer/axle1/left")
     """
 
@@ -70,6 +74,13 @@ class VehicleModel:
     wheel_names: tuple
     axle_loads_kg: dict = field(default_factory=dict)
     hinge_loads_kg: dict = field(default_factory=dict)
+    longitudinal_gen_N_per_mps2: np.ndarray | None = None
+    max_traction_mps2: float = float("inf")
+    max_braking_mps2: float = float("inf")
+
+    def __post_init__(self):
+        if self.longitudinal_gen_N_per_mps2 is None:
+            object.__setattr__(self, "longitudinal_gen_N_per_mps2", np.zeros(self.mass_matrix.shape[0]))
 
     @property
     def n_dof(self) -> int:

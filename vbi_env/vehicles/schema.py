@@ -95,6 +95,7 @@ class ModuleSpec:
     pitch_inertia_kgm2: float
     roll_inertia_kgm2: float
     axles: tuple
+    cg_height_m: float = 0.0        # CG height above the road (m), for the longitudinal inertia
 
 
 @dataclass(frozen=True)
@@ -110,6 +111,20 @@ class HingeSpec:
     rear: int
     xi_front_m: float
     xi_rear_m: float
+    height_m: float = 0.0           # height above the road (m) where it transmits the longitudinal force
+
+
+@dataclass(frozen=True)
+class LongitudinalSpec:
+    """Longitudinal data (model-spec 2.5): the wheel-centre height where the
+    axle masses' inertia acts, the type's acceleration limits (m/s^2, > 0)
+    and how the tyre forces are split among the axles (``"static"``: in
+    proportion to the static axle loads, for traction and braking alike)."""
+
+    axle_height_m: float = 0.0
+    max_traction_mps2: float = float("inf")
+    max_braking_mps2: float = float("inf")
+    force_split: str = "static"
 
 
 @dataclass(frozen=True)
@@ -121,6 +136,11 @@ class VehicleSpec:
     max_speed_kmh: float
     modules: tuple
     hinges: tuple
+    longitudinal: LongitudinalSpec = None
+
+    def __post_init__(self):
+        if self.longitudinal is None:
+            object.__setattr__(self, "longitudinal", LongitudinalSpec())
 
     @property
     def axles(self) -> tuple:
@@ -156,14 +176,15 @@ class VehicleSpec:
 
 
 # --------------------------------------------------------------------------- parsing
-_TOP_KEYS = {"name", "description", "max_speed_kmh", "suspensions", "tyres", "modules", "hinges"}
+_TOP_KEYS = {"name", "description", "max_speed_kmh", "suspensions", "tyres", "modules", "hinges", "longitudinal"}
+_LONG_KEYS = {"axle_height", "max_traction", "max_braking", "force_split"}
 _SUSP_KEYS = {"k_s", "c_s", "F_pull", "F_comp"}
 _TYRE_KEYS = {"k_t", "c_t"}
-_MODULE_KEYS = {"name", "mass", "pitch_inertia", "roll_inertia", "axles"}
+_MODULE_KEYS = {"name", "mass", "pitch_inertia", "roll_inertia", "axles", "cg_height"}
 _AXLE_COMMON = {"kind", "xi", "mass", "suspension", "tyre", "group", "static_load_kg"}
 _AXLE_KEYS = {"solid": _AXLE_COMMON | {"roll_inertia", "spring_track", "tyre_track"},
               "wheel": _AXLE_COMMON | {"eta"}}
-_HINGE_KEYS = {"name", "front", "rear", "xi_front", "xi_rear"}
+_HINGE_KEYS = {"name", "front", "rear", "xi_front", "xi_rear", "height"}
 
 
 def _parse_sets(top: Table, key: str, allowed: set, build) -> dict:
@@ -243,6 +264,7 @@ def _module(t: Table, susp: dict, tyres: dict) -> ModuleSpec:
         pitch_inertia_kgm2=t.number("pitch_inertia", gt=0.0),
         roll_inertia_kgm2=t.number("roll_inertia", gt=0.0),
         axles=tuple(axles),
+        cg_height_m=t.number("cg_height", 0.0, ge=0.0),
     )
 
 
@@ -261,8 +283,18 @@ def _hinges(top: Table, index: dict) -> tuple:
         hinges.append(HingeSpec(
             name=t.string("name", f"{t.data['front']}-{t.data['rear']}"),
             front=front, rear=rear, xi_front_m=t.number("xi_front"), xi_rear_m=t.number("xi_rear"),
+            height_m=t.number("height", 0.0, ge=0.0),
         ))
     return tuple(hinges)
+
+
+def _longitudinal(top: Table) -> LongitudinalSpec:
+    t = top.table("longitudinal", _LONG_KEYS, default={})
+    inf = float("inf")
+    return LongitudinalSpec(axle_height_m=t.number("axle_height", 0.0, ge=0.0),
+                            max_traction_mps2=t.number("max_traction", inf, gt=0.0),
+                            max_braking_mps2=t.number("max_braking", inf, gt=0.0),
+                            force_split=t.choice("force_split", ("static",), "static"))
 
 
 def _check_chain(modules: tuple, hinges: tuple, source: str) -> None:
@@ -328,4 +360,5 @@ def parse_vehicle(data: dict, name: str, source: str | None = None, origins: Ori
         max_speed_kmh=top.number("max_speed_kmh", gt=0.0),
         modules=modules,
         hinges=hinges,
+        longitudinal=_longitudinal(top),
     )
