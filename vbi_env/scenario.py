@@ -23,15 +23,17 @@ from .io import atomic_write_text
 from .road import parse_road
 from .vehicles.simple import BUILDERS as SIMPLE_VEHICLES, build_simple
 from .tomlio import read_toml
-from .validation import NO_ORIGINS, Origins, Table, Where, choice, inside, mapping
+from .validation import NO_ORIGINS, Origins, Table, Where, choice, inside, mapping, speed_profile
 
 TOP_KEYS = {"name", "free_vibration", "bridge", "road", "solver", "vehicles", "search", "effects", "description"}
 SOLVER_KEYS = {"dt", "contact", "friction", "friction_velocity", "n_iter"}
-VEHICLE_COMMON = {"type", "speed_kmh", "speed_mps", "entry_time", "direction", "lateral_position", "gap_m", "params"}
+VEHICLE_COMMON = {"type", "speed_kmh", "speed_mps", "speed_profile", "entry_time", "direction", "lateral_position",
+                  "gap_m", "params"}
 #: ``vehicles.N.params.<path>``: everything after ``params.`` is one key (a dotted path into the vehicle data)
 _PARAMS_KEY = re.compile(r"vehicles\.(\d+)\.params\.(.+)")
 #: vehicle keys of which setting one drops the other (a --set or sweep replaces the scenario's choice)
-_EXCLUSIVE = {"speed_kmh": "speed_mps", "speed_mps": "speed_kmh", "entry_time": "gap_m", "gap_m": "entry_time"}
+_EXCLUSIVE = {"speed_kmh": ("speed_mps", "speed_profile"), "speed_mps": ("speed_kmh", "speed_profile"),
+              "speed_profile": ("speed_kmh", "speed_mps"), "entry_time": ("gap_m",), "gap_m": ("entry_time",)}
 EFFECT_KEYS = {"name", "kind", "x", "y"}
 SEARCH_KEYS = {"objective", "effects", "params", "reference_static"}
 PARAM_KEYS = {"key", "low", "high"}
@@ -47,6 +49,7 @@ MAX_FREE_VIBRATION_S = 600.0
 MAX_APPROACH_LENGTH_M = 10_000.0
 MAX_ENTRY_TIME_S = 3600.0   # |entry_time|
 MAX_GAP_M = 10_000.0        # gap_m of a platoon follower
+MAX_PROFILE_X_M = 20_000.0  # |x| of a speed_profile point
 
 
 @dataclass(frozen=True)
@@ -59,7 +62,10 @@ class VehicleSpec:
     follower) is the clear gap from the previous vehicle's last axle to this
     front axle when this vehicle enters; the entry time then follows from the
     leader's length and speed (:func:`vbi_env.simulation.entry_times_s`) and
-    ``entry_time_s`` is unused.
+    ``entry_time_s`` is unused.  ``speed_profile`` (optional): ``(x_m,
+    speed_mps)`` points, the speed piecewise linear in the front axle's travel
+    past its entry end and constant at the end values outside them;
+    ``speed_mps`` is then the first point's speed.
     """
 
     type: str
@@ -69,6 +75,7 @@ class VehicleSpec:
     lateral_position_m: float | None = None
     params: dict = field(default_factory=dict)
     gap_m: float | None = None
+    speed_profile: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -224,7 +231,8 @@ def apply_overrides(raw: dict, overrides: dict) -> None:
         set_key(raw, key, value)
         head, _, last = key.rpartition(".")
         if value is not None and re.fullmatch(r"vehicles\.\d+", head) and last in _EXCLUSIVE:
-            set_key(raw, f"{head}.{_EXCLUSIVE[last]}", None)
+            for other in _EXCLUSIVE[last]:
+                set_key(raw, f"{head}.{other}", None)
     _drop_none(raw)
 
 
@@ -311,11 +319,18 @@ def _parse_vehicles(top: Table) -> list:
         raise top.where.at("vehicles").missing("at least one [[vehicles]] table")
     vehicles = []
     for v in tables:
-        if ("speed_kmh" in v) == ("speed_mps" in v):
-            raise v.where.problem("give exactly one of speed_kmh or speed_mps")
-        speed = (v.number("speed_kmh", ge=MIN_SPEED_KMH) / 3.6 if "speed_kmh" in v
-                 else v.number("speed_mps", ge=MIN_SPEED_KMH / 3.6))
+        profile = _speed_profile(v)
+        if profile:
+            speed = profile[0][1]
+        elif ("speed_kmh" in v) == ("speed_mps" in v):
+            raise v.where.problem("give exactly one of speed_kmh, speed_mps or speed_profile")
+        else:
+            speed = (v.number("speed_kmh", ge=MIN_SPEED_KMH) / 3.6 if "speed_kmh" in v
+                     else v.number("speed_mps", ge=MIN_SPEED_KMH / 3.6))
         leader = _leader(v, vehicles)
+        if leader is not None and leader.speed_profile:
+            raise v.where.at("gap_m").problem("a platoon follower needs a leader at constant speed "
+                                              f"(vehicles.{len(vehicles) - 1} has a speed_profile)")
         gap = None if leader is None else v.number("gap_m", ge=0.0, le=MAX_GAP_M)
         direction = v.choice("direction", (1, -1), leader.direction if leader else 1)
         if leader and direction != leader.direction:
@@ -333,8 +348,21 @@ def _parse_vehicles(top: Table) -> list:
             raise v.where.at(next(iter(params))).unknown(VEHICLE_COMMON)
         else:                              # dotted paths into the data file, checked when it is read
             params = overrides
-        vehicles.append(VehicleSpec(kind, speed, entry, direction, lat, params, gap))
+        vehicles.append(VehicleSpec(kind, speed, entry, direction, lat, params, gap, profile))
     return vehicles
+
+
+def _speed_profile(v: Table) -> tuple:
+    """The vehicle's ``speed_profile`` as ``(x_m, speed_mps)`` pairs, () if none;
+    it replaces ``speed_kmh`` / ``speed_mps`` (giving both is an error)."""
+    if "speed_profile" not in v:
+        return ()
+    for key in ("speed_kmh", "speed_mps"):
+        if key in v:
+            raise v.where.problem(f"give speed_profile or {key}, not both")
+    points = speed_profile(v.where.at("speed_profile"), v.get("speed_profile"), min_speed_kmh=MIN_SPEED_KMH,
+                           max_abs_x_m=MAX_PROFILE_X_M)
+    return tuple((x, kmh / 3.6) for x, kmh in points)
 
 
 def _leader(v: Table, vehicles: list) -> VehicleSpec | None:

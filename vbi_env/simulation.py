@@ -117,7 +117,7 @@ def placements(sc: Scenario, bridge, vehicles=None) -> list[Placement]:
     if vehicles is None and any(v.gap_m is not None for v in sc.vehicles):
         vehicles = vehicle_models(sc)
     lengths = [m.length_m for m in vehicles] if vehicles is not None else [0.0] * len(sc.vehicles)
-    return [Placement(v.speed_mps, t, v.direction, lateral_position(sc, i, bridge))
+    return [Placement(v.speed_mps, t, v.direction, lateral_position(sc, i, bridge), v.speed_profile)
             for i, (v, t) in enumerate(zip(sc.vehicles, entry_times_s(sc.vehicles, lengths)))]
 
 

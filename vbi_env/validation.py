@@ -298,6 +298,22 @@ def finite_array(w: Where, values, what: str = "finite values"):
     return a
 
 
+def speed_profile(w: Where, value, *, min_speed_kmh: float, max_abs_x_m: float) -> tuple:
+    """``[[x_m, speed_kmh], ...]``: at least two points, ``x`` strictly increasing
+    within ``+-max_abs_x_m``, speeds >= ``min_speed_kmh``; returns the pairs as floats."""
+    expected = (f"a list of at least two [x_m, speed_kmh] pairs, x strictly increasing in "
+                f"[-{max_abs_x_m:g}, {max_abs_x_m:g}] m, speeds >= {min_speed_kmh:g} km/h")
+    if not isinstance(value, list) or len(value) < 2:
+        raise w.error(value, expected)
+    points = []
+    for i, pair in enumerate(value):
+        x, v = numbers(w.at(i), pair, length=2)
+        if abs(x) > max_abs_x_m or v < min_speed_kmh or (points and x <= points[-1][0]):
+            raise w.at(i).error(pair, expected)
+        points.append((x, v))
+    return tuple(points)
+
+
 def inside(w: Where, value: float, low: float, high: float, what: str) -> float:
     """A coordinate inside the closed interval ``[low, high]`` (``what`` says which, e.g. ``"on the deck"``)."""
     if not low <= value <= high:

@@ -12,7 +12,7 @@ both plain named tuples of numpy arrays that numba compiles against.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -23,6 +23,7 @@ from ..errors import ScenarioError
 from ..road.base import RoadProfile
 from ..vehicles.model import VehicleModel
 from .kernels import vehicle_travel
+from .speed_profile import profile_segments, time_at_travel
 
 
 class VehicleTables(NamedTuple):
@@ -145,12 +146,20 @@ class StateLayout:
 class Placement:
     """How one vehicle crosses: speed (m/s), entry time (s) of its front axle at
     its entry end, direction (+1 enters at x = 0, -1 at x = L), lateral
-    position (m) of its centre line from the deck edge y = 0."""
+    position (m) of its centre line from the deck edge y = 0.  ``speed_profile``
+    (optional): ``(x_m, speed_mps)`` points of a scripted speed, piecewise linear
+    in the front axle's travel (:mod:`.speed_profile`); ``speed_mps`` is then unused."""
 
     speed_mps: float
     entry_time_s: float
     direction: int
     lateral_position_m: float
+    speed_profile: tuple = ()
+
+    @property
+    def max_speed_mps(self) -> float:
+        """The largest speed of the crossing (m/s)."""
+        return max(v for _, v in self.speed_profile) if self.speed_profile else self.speed_mps
 
 
 @dataclass
@@ -272,6 +281,9 @@ def max_stable_rate(vehicles: list[VehicleModel], v_reg_mps: float) -> float:
 
 def crossing_window(vehicle: VehicleModel, p: Placement, length_m: float, approach_m: float):
     """(start, last-axle-off) times (s) of one vehicle."""
+    if p.speed_profile:
+        before, after = time_at_travel(p.speed_profile, [-approach_m, length_m + vehicle.length_m])
+        return p.entry_time_s + float(before), p.entry_time_s + float(after)
     start = p.entry_time_s - approach_m / p.speed_mps
     leave = p.entry_time_s + (length_m + vehicle.length_m) / p.speed_mps
     return start, leave
@@ -456,7 +468,7 @@ def plan_travel(vehicles, placements, length_m: float, approach_m: float, free_v
     ``free_vibration_s`` after the last axle leaves (interface.md, timing)."""
     B, nv = len(placements), len(vehicles)
     direction = np.array([[p.direction for p in row] for row in placements], dtype=float)
-    speed = np.array([[p.speed_mps for p in row] for row in placements], dtype=float)
+    speed = np.array([[p.max_speed_mps for p in row] for row in placements], dtype=float)
     entry = np.array([[p.entry_time_s for p in row] for row in placements], dtype=float)
     lateral = np.array([[p.lateral_position_m for p in row] for row in placements], dtype=float)
     if np.any(~np.isin(direction, (-1.0, 1.0))):
@@ -474,8 +486,30 @@ def plan_travel(vehicles, placements, length_m: float, approach_m: float, free_v
     shape = (B, nv, 1)
     seg_t = np.broadcast_to(t0[:, None, None], shape).copy()
     seg_s = (speed * (t0[:, None] - entry))[:, :, None]        # travel at t0 (negative: before the deck)
-    return Travel(t0, t_end, seg_t, seg_s, speed[:, :, None].copy(), np.zeros(shape), np.zeros(shape),
-                  np.ones((B, nv), dtype=np.int64), direction, speed, lateral)
+    travel = Travel(t0, t_end, seg_t, seg_s, speed[:, :, None].copy(), np.zeros(shape), np.zeros(shape),
+                    np.ones((B, nv), dtype=np.int64), direction, speed, lateral)
+    return with_speed_profiles(travel, placements)
+
+
+def with_speed_profiles(travel: Travel, placements) -> Travel:
+    """The travel with every scripted ``speed_profile`` as its segment chain
+    (:func:`.speed_profile.profile_segments`); unchanged if there is none."""
+    chains = {(b, v): profile_segments(p.speed_profile, p.entry_time_s)
+              for b, row in enumerate(placements) for v, p in enumerate(row) if p.speed_profile}
+    if not chains:
+        return travel
+    B, nv, _ = travel.seg_t.shape
+    S = max(len(c.t_s) for c in chains.values())
+    arrays = [np.repeat(getattr(travel, f), S, axis=2) for f in ("seg_t", "seg_s", "seg_v", "seg_a", "seg_g")]
+    n_seg = travel.n_seg.copy()
+    for (b, v), chain in chains.items():
+        n = len(chain.t_s)
+        for arr, values in zip(arrays, chain):
+            arr[b, v, :n] = values
+            arr[b, v, n:] = values[-1]
+        n_seg[b, v] = n
+    seg_t, seg_s, seg_v, seg_a, seg_g = arrays
+    return replace(travel, seg_t=seg_t, seg_s=seg_s, seg_v=seg_v, seg_a=seg_a, seg_g=seg_g, n_seg=n_seg)
 
 
 @dataclass(frozen=True)

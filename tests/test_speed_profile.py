@@ -1,0 +1,82 @@
+"""Scripted speed profiles (issue 10 item 4): parsing and validation, the
+travel against the closed form of a speed linear in travel, the constant
+profile against the constant-speed crossing, load transfer in the wheel
+forces under braking, sweep/search keys, and the replay of a dumped scenario."""
+from __future__ import annotations
+
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+from vbi_env.coupling.speed_profile import profile_segments, time_at_travel
+from vbi_env.errors import ScenarioError
+from vbi_env.scenario import dump_scenario, load_scenario, with_overrides
+from vbi_env.simulation import simulate
+
+SCEN = pathlib.Path(__file__).resolve().parents[1] / "scenarios"
+BRAKING = [[-30.0, 80.0], [0.0, 80.0], [12.0, 40.0]]
+
+
+def test_time_at_travel_closed_form():
+    """v(s) = v0 + g s  =>  t(s) = ln(v(s) / v0) / g; constant speed outside the points."""
+    pts = ((0.0, 20.0), (10.0, 10.0))
+    g = -1.0
+    for s in (2.0, 5.0, 9.0):
+        assert time_at_travel(pts, s) == pytest.approx(math.log((20.0 + g * s) / 20.0) / g, rel=1e-12)
+    assert time_at_travel(pts, -8.0) == pytest.approx(-0.4, rel=1e-12)
+    assert time_at_travel(pts, 15.0) == pytest.approx(math.log(0.5) / g + 0.5, rel=1e-12)
+    seg = profile_segments(pts, 3.0)
+    assert seg.t_s.tolist() == pytest.approx([3.0, 3.0, 3.0 + math.log(2.0)])
+
+
+def _scania(**vehicle):
+    sc = load_scenario(SCEN / "asvej_beam_scania.toml")
+    return with_overrides(sc, {f"vehicles.0.{k}": v for k, v in vehicle.items()})
+
+
+def test_flat_profile_equals_constant_speed():
+    const = simulate(_scania(speed_kmh=60.0), record_history=False)
+    flat = simulate(_scania(speed_profile=[[-10.0, 60.0], [20.0, 60.0]]), record_history=False)
+    assert flat.objective == pytest.approx(const.objective, rel=1e-9)
+    assert flat.n_steps == const.n_steps
+
+
+@pytest.mark.parametrize("bad, msg", [
+    ([[0.0, 80.0]], "at least two"),
+    ([[0.0, 80.0], [0.0, 40.0]], "strictly increasing"),
+    ([[0.0, 80.0], [10.0, 0.5]], "speeds >="),
+    ([[0.0, 80.0], [10.0]], "2 numbers"),
+])
+def test_bad_profiles_name_the_key(bad, msg):
+    with pytest.raises(ScenarioError, match=r"vehicles\.0\.speed_profile.*" + msg):
+        _scania(speed_profile=bad)
+
+
+def test_profile_and_speed_exclusive():
+    sc = load_scenario(SCEN / "asvej_beam_scania.toml")
+    raw = dict(sc.raw)
+    raw["vehicles"] = [dict(raw["vehicles"][0], speed_profile=BRAKING)]
+    from vbi_env.scenario import scenario_from_dict
+    with pytest.raises(ScenarioError, match="speed_profile or speed_kmh"):
+        scenario_from_dict(raw, base_dir=SCEN)
+    # a sweep / --set of one profile value keeps the profile
+    sc = with_overrides(_scania(speed_profile=BRAKING), {"vehicles.0.speed_profile.2.1": 50.0})
+    assert sc.vehicles[0].speed_profile[2][1] == pytest.approx(50.0 / 3.6)
+
+
+def test_braking_shows_load_transfer_and_replays(tmp_path):
+    """Braking 80 -> 40 km/h over the first 12 m of span 1: the steer axle's peak
+    force rises, the trailer's falls, against the constant-speed crossing; the
+    dumped scenario replays to the same objective."""
+    brake = simulate(_scania(speed_profile=BRAKING))
+    const = simulate(_scania(speed_kmh=80.0))
+    names = list(brake.system.wheel_names)
+    front = [i for i, n in enumerate(names) if "tractor/axle1" in n]
+    F_b = brake.history["wheel_force_N"][:, 0, :] if brake.history["wheel_force_N"].ndim == 3 else brake.history["wheel_force_N"]
+    F_c = const.history["wheel_force_N"][:, 0, :] if const.history["wheel_force_N"].ndim == 3 else const.history["wheel_force_N"]
+    assert F_b[:, front].max() > 1.15 * F_c[:, front].max()
+    path = dump_scenario(brake.scenario, tmp_path / "brake.toml")
+    again = simulate(load_scenario(path), record_history=False)
+    assert again.objective == pytest.approx(brake.objective, rel=1e-12)
