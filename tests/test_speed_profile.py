@@ -28,7 +28,7 @@ def test_time_at_travel_closed_form():
     assert time_at_travel(pts, -8.0) == pytest.approx(-0.4, rel=1e-12)
     assert time_at_travel(pts, 15.0) == pytest.approx(math.log(0.5) / g + 0.5, rel=1e-12)
     seg = profile_segments(pts, 3.0)
-    assert seg.t_s.tolist() == pytest.approx([3.0, 3.0, 3.0 + math.log(2.0)])
+    assert seg.t_s.tolist() == pytest.approx([3.0, 3.0, 3.0 + math.log(2.0)], abs=1e-8)
 
 
 def _scania(**vehicle):

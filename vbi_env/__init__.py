@@ -46,10 +46,12 @@ def _register_envs() -> None:
         from gymnasium.envs.registration import register, registry
     except ImportError:  # pragma: no cover
         return
-    for env_id, entry in (("vbi_env/Crossing-v0", "vbi_env.envs.crossing:CrossingEnv"),
-                          ("vbi_env/ScenarioSearch-v0", "vbi_env.envs.search:ScenarioSearchEnv")):
+    for env_id, entry, vector in (
+            ("vbi_env/Crossing-v0", "vbi_env.envs.crossing:CrossingEnv",
+             "vbi_env.envs.crossing_vector:CrossingVectorEnv"),     # make_vec(..., "vector_entry_point"): native batch
+            ("vbi_env/ScenarioSearch-v0", "vbi_env.envs.search:ScenarioSearchEnv", None)):
         if env_id not in registry:
-            register(id=env_id, entry_point=entry)
+            register(id=env_id, entry_point=entry, vector_entry_point=vector)
 
 
 def _register_search_methods() -> None:

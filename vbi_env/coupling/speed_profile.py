@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 FLAT_SLOPE = 1e-12      # 1/s: |dv/ds| below this is a constant-speed piece
+KNOT_LEAD_S = 1e-9      # s: each piece starts this much before its knot (see profile_segments)
 
 
 class Segments(NamedTuple):
@@ -67,11 +68,20 @@ def time_at_travel(points, s_m) -> np.ndarray:
 
 def profile_segments(points, entry_time_s: float) -> Segments:
     """The segment chain of a vehicle whose front axle reaches its entry end at
-    ``entry_time_s`` (s): ``len(points) + 1`` segments."""
+    ``entry_time_s`` (s): ``len(points) + 1`` segments.
+
+    Each piece is anchored ``KNOT_LEAD_S`` before its knot, on its own curve
+    (the same motion), so that a time step landing on a knot sees the new
+    piece's acceleration even when the knot time carries round-off: the
+    closed-loop env switches pieces exactly on its step times, and a replayed
+    episode must too."""
     x, v = _arrays(points)
     t = entry_time_s + time_at_travel(points, x)
-    g = piece_slopes(points)
+    g_piece = np.concatenate([piece_slopes(points), [0.0]])        # the piece starting at each knot
+    e = np.exp(-g_piece * KNOT_LEAD_S)
+    safe = np.where(g_piece == 0.0, 1.0, g_piece)
+    s_lead = x + np.where(g_piece == 0.0, -v * KNOT_LEAD_S, v * (e - 1.0) / safe)
     n = len(x) + 1
-    return Segments(t_s=np.concatenate([t[:1], t]), s_m=np.concatenate([x[:1], x]),
-                    v_mps=np.concatenate([v[:1], v]), a_mps2=np.zeros(n),
-                    g_per_s=np.concatenate([[0.0], g, [0.0]]))
+    return Segments(t_s=np.concatenate([t[:1], t - KNOT_LEAD_S]), s_m=np.concatenate([x[:1], s_lead]),
+                    v_mps=np.concatenate([v[:1], v * e]), a_mps2=np.zeros(n),
+                    g_per_s=np.concatenate([[0.0], g_piece]))

@@ -38,7 +38,7 @@ EFFECT_BOUND = 10.0         # |effect / reference| bound of the observation
 FORCE_RATIO_BOUND = 10.0    # wheel force / static wheel load bound
 STATE_BOUND = 1e3           # the integrator's divergence limit on |state|
 DAF_GUARD = 0.05            # running DAF counted once |static extreme| >= 5 % of |reference|
-NEVER = np.iinfo(np.int64).max // 4
+SEGMENT_FIELDS = ("seg_t", "seg_s", "seg_v", "seg_a", "seg_g")
 
 
 class Arguments(NamedTuple):
@@ -156,8 +156,12 @@ class CrossingEpisodes:
         self.s_bound = s_back + self.length_m + float(self.vehicle_length.max()) + self.travel_margin_m
 
         # one system for every member: the same road samples and tables; resets rewrite the travel only
-        self.system = assemble([sc] * self.B, bridge=self.bridge, vehicles=self.vehicles,
-                               travel_margin_m=self.travel_margin_m)
+        system = assemble([sc] * self.B, bridge=self.bridge, vehicles=self.vehicles,
+                          travel_margin_m=self.travel_margin_m)
+        kin = system.kin                   # two segments: the previous and the current piece
+        system.kin = kin._replace(**{f: np.repeat(getattr(kin, f)[:, :, :1], 2, axis=2).copy()
+                                     for f in SEGMENT_FIELDS})
+        self.system = system
         names = [e.name for e in self.effects]
         ref = static_envelope(assemble([sc], bridge=self.bridge, vehicles=self.vehicles), 0)
         if sc.search.reference_static:
@@ -205,6 +209,7 @@ class CrossingEpisodes:
         self.knots_v = np.zeros((B, self.knot_capacity, nv))
         self.n_knots = np.zeros(B, np.int64)
         self.last_acc = np.zeros((B, nv))
+        self.n_commands = np.zeros(B, np.int64)
         self.done = np.ones(B, bool)
 
     def _plan(self, members, speeds, entries):
@@ -218,8 +223,8 @@ class CrossingEpisodes:
                            lateral_position(sc, v, self.bridge)) for v in range(self.nv)] for i in range(len(members))]
         travel = plan_travel(self.vehicles, rows, self.length_m, sc.approach_length_m, sc.free_vibration_s)
         kin = self.system.kin
-        for f in ("seg_t", "seg_s", "seg_v", "seg_a", "seg_g"):
-            getattr(kin, f)[members, :, :1] = getattr(travel, f)
+        for f in SEGMENT_FIELDS:                    # both segments: the planned constant-speed travel
+            getattr(kin, f)[members] = getattr(travel, f)
         kin.n_seg[members] = 1
         self.t[members] = travel.t0_s
         self.t0[members] = travel.t0_s
@@ -248,6 +253,7 @@ class CrossingEpisodes:
         self.leave_time[members] = np.nan
         self.prev_objective[members] = 0.0
         self.n_knots[members] = 0
+        self.n_commands[members] = 0
         self.last_acc[members] = 0.0
         self.done[members] = False
         return self.observe()[members]
@@ -259,24 +265,37 @@ class CrossingEpisodes:
             delay = np.clip(actions[first, self.nv:], -1.0, 1.0) * self.max_entry_delay_s
             self._plan(first, self.initial_speeds_mps[first], self.nominal_entry[None, :] + delay)
 
+    def command_time(self) -> np.ndarray:
+        """Time (s) at which the next command starts, per member: the member's
+        time, or one solver step later while the last step of the previous
+        interval is pending (``t + dt`` is the integrator's own next time)."""
+        return np.where(self.n_commands > 0, self.t + self.dt_s, self.t)
+
     def _command(self, actions):
-        """Rebase every live member's travel to the commanded dv/ds; record the knots."""
+        """Start the commanded dv/ds piece of every live member at its command
+        time: the chain keeps the previous piece (before it) and the new one;
+        record the knot."""
         from ..coupling.system import travel_state
 
         kin = self.system.kin
-        s, v, _ = travel_state(kin, self.t)
+        t_cmd = self.command_time()
+        s, v, _ = travel_state(kin, t_cmd)
         T = self.control_interval
         acc = np.clip(np.clip(actions[:, :self.nv], -1.0, 1.0) * self.max_accel, self.acc_low, self.acc_high)
         g = travel_slope(acc, v, T, self.v_min, self.v_max)
         g = np.where(np.isfinite(self.leave_time), 0.0, g)
         live = ~self.done
-        kin.seg_t[live, :, 0] = self.t[live, None]
-        kin.seg_s[live, :, 0] = s[live]
-        kin.seg_v[live, :, 0] = v[live]
-        kin.seg_a[live, :, 0] = 0.0
-        kin.seg_g[live, :, 0] = g[live]
-        kin.n_seg[live] = 1
+        for f in SEGMENT_FIELDS:                    # the current piece becomes the previous one
+            arr = getattr(kin, f)
+            arr[live, :, 0] = arr[live, :, 1]
+        kin.seg_t[live, :, 1] = t_cmd[live, None]
+        kin.seg_s[live, :, 1] = s[live]
+        kin.seg_v[live, :, 1] = v[live]
+        kin.seg_a[live, :, 1] = 0.0
+        kin.seg_g[live, :, 1] = g[live]
+        kin.n_seg[live] = 2
         self.last_acc[live] = (g * v)[live]
+        self.n_commands[live] += 1
         self._add_knots(np.flatnonzero(live), s, v)
 
     def _add_knots(self, members, s, v):
@@ -292,8 +311,11 @@ class CrossingEpisodes:
         s, _, _ = travel_state(kin, self.t)
         s_leave = self.length_m + self.vehicle_length[None, :]
         new = np.isnan(self.leave_time) & (s >= s_leave) & ~self.done[:, None]
-        tau = time_to_travel(s_leave - kin.seg_s[:, :, 0], kin.seg_v[:, :, 0], kin.seg_g[:, :, 0])
-        self.leave_time = np.where(new, kin.seg_t[:, :, 0] + tau, self.leave_time)
+        piece = np.where(s_leave >= kin.seg_s[:, :, 1], 1, 0)[:, :, None]    # the piece it left on
+        at = lambda f: np.take_along_axis(getattr(kin, f), piece, axis=2)[:, :, 0]  # noqa: E731
+        with np.errstate(invalid="ignore"):
+            tau = time_to_travel(s_leave - at("seg_s"), at("seg_v"), at("seg_g"))
+        self.leave_time = np.where(new, at("seg_t") + tau, self.leave_time)
         known = np.all(np.isfinite(self.leave_time), axis=1) & (self.final_steps < 0) & ~self.done
         for b in np.flatnonzero(known):
             t_end = float(self.leave_time[b].max()) + self.scenario.free_vibration_s
@@ -309,8 +331,12 @@ class CrossingEpisodes:
         self._first_step_entries(actions)
         self._command(actions)
         n = self.steps_per_action
+        # every interval's last step waits for the next command (its last stage, on the
+        # command time, already sees the next piece - as in the open-loop replay)
+        target = self.n_commands * n - 1
         known = self.final_steps >= 0
-        self.steps_left[:] = np.where(self.done, 0, np.where(known, self.final_steps - self.steps_done, NEVER))
+        target = np.where(known & (self.final_steps <= target + 1), self.final_steps, target)
+        self.steps_left[:] = np.where(self.done, 0, np.maximum(target - self.steps_done, 0))
         before = self.steps_left.copy()
         advance(self.system, self.y, self.t, n, self.steps_left, self.monitor, None, observe_end=True)
         self.steps_done += before - self.steps_left
@@ -369,14 +395,21 @@ class CrossingEpisodes:
     # ------------------------------------------------------------ replay
     def episode_overrides(self, b: int) -> dict:
         """Scenario overrides that replay member ``b``'s episode open loop: each
-        vehicle's entry time and its driven ``speed_profile`` (km/h), and the
-        env's reference static extremes (so ``peak`` means the same)."""
+        vehicle's driven ``speed_profile`` (km/h; a knot at every command and at
+        the end), the entry time at which that profile reaches travel 0, and
+        the env's reference static extremes (so ``peak`` means the same)."""
+        from ..coupling.speed_profile import time_at_travel
+
         n = int(self.n_knots[b])
         ov = {}
         for i in range(self.nv):
-            pts = [[float(s), float(v) * 3.6] for s, v in zip(self.knots_s[b, :n, i], self.knots_v[b, :n, i])]
-            ov[f"vehicles.{i}.speed_profile"] = _strictly_increasing(pts)
-            ov[f"vehicles.{i}.entry_time"] = float(self.entry_s[b, i])
+            pts = _strictly_increasing([[float(s), float(v) * 3.6]
+                                        for s, v in zip(self.knots_s[b, :n, i], self.knots_v[b, :n, i])])
+            ov[f"vehicles.{i}.speed_profile"] = pts
+            # the first knot is at the first command (time t0); the entry time is when the
+            # driven profile reaches travel 0
+            mps = [(x, kmh / 3.6) for x, kmh in pts]
+            ov[f"vehicles.{i}.entry_time"] = float(self.t0[b] - time_at_travel(mps, pts[0][0]))
         ov["search.reference_static"] = {e.name: float(r) for e, r in zip(self.effects, self.reference)}
         return ov
 
