@@ -14,19 +14,23 @@ def run_dir(logdir, algo, env, seed) -> pathlib.Path:
     return out
 
 
-def make_env(kind: str, scenario: str, n_envs: int, out: pathlib.Path):
-    """An SB3 VecEnv with episode monitoring to ``out/monitor.csv``."""
-    from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
+def make_env(kind: str, scenario: str, n_envs: int, out: pathlib.Path, overrides: dict | None = None):
+    """An SB3 VecEnv with episode monitoring to ``out/monitor.csv``.
 
-    from vbi_env.envs.crossing import CrossingEnv
+    ``crossing``: the native batched closed loop (``n_envs`` members, one compiled
+    call per control interval), observations normalised with ``VecNormalize``
+    (they mix m, m/s and small modal coordinates; rewards stay raw, so the
+    monitored episode return is the final objective)."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from vbi_env.envs.crossing_vector import SB3CrossingVecEnv
     from vbi_env.envs.vector import SB3ScenarioSearchVecEnv
 
     if kind == "search":
-        return VecMonitor(SB3ScenarioSearchVecEnv(scenario, num_envs=n_envs), str(out / "monitor.csv"))
-    # the crossing observation mixes m, m/s and small modal coordinates: normalise it (rewards stay raw,
-    # so the monitored episode return is the final objective)
-    venv = DummyVecEnv([lambda: Monitor(CrossingEnv(scenario, randomize=True), str(out / "monitor.csv"))])
+        return VecMonitor(SB3ScenarioSearchVecEnv(scenario, num_envs=n_envs, overrides=overrides),
+                          str(out / "monitor.csv"))
+    venv = VecMonitor(SB3CrossingVecEnv(scenario, num_envs=n_envs, randomize=True, overrides=overrides),
+                      str(out / "monitor.csv"))
     return VecNormalize(venv, norm_obs=True, norm_reward=False)
 
 
@@ -39,7 +43,16 @@ def parser(doc: str, steps: int, checkpoint_every: int) -> argparse.ArgumentPars
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--logdir", default="logs")
     p.add_argument("--checkpoint-every", type=int, default=checkpoint_every)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="scenario override, as vbi run --set (e.g. road.approach_length=3)")
     return p
+
+
+def overrides(pairs) -> dict:
+    """``--set KEY=VALUE`` pairs as scenario overrides (values parsed as in ``vbi run``)."""
+    from vbi_env.scenario import parse_sets
+
+    return parse_sets(pairs)
 
 
 def train(model, out: pathlib.Path, steps: int, checkpoint_every: int) -> None:
@@ -49,7 +62,10 @@ def train(model, out: pathlib.Path, steps: int, checkpoint_every: int) -> None:
 
     model.set_logger(configure(str(out), ["csv", "stdout"]))
     n_envs = model.get_env().num_envs
-    model.learn(steps, callback=CheckpointCallback(max(1, checkpoint_every // n_envs), str(out), "ckpt"),
+    model.learn(steps, callback=CheckpointCallback(max(1, checkpoint_every // n_envs), str(out), "ckpt"), log_interval=1,
                 progress_bar=False)
     model.save(out / "final.zip")
+    env = model.get_env()
+    if hasattr(env, "obs_rms"):                   # VecNormalize statistics, needed to reuse the policy
+        env.save(str(out / "vecnormalize.pkl"))
     print(f"wrote {out}")

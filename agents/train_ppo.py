@@ -5,13 +5,14 @@
 
 ``search``: the batched ScenarioSearch vector env (``--n-envs`` crossings per
 simulate_batch call, gamma = 0: a bandit).  ``crossing``: closed-loop speed
-control (Crossing-v0, episode return = final objective).
+and entry-timing control on the native batched Crossing-v0 (``--n-envs``
+members per compiled call; episode return = final objective).
 Writes ``logs/ppo-<env>-<seed>/``: ``progress.csv`` (SB3 CSV logger),
 ``monitor.csv`` (episode returns), checkpoints ``ckpt_*.zip`` and ``final.zip``.
 """
 from __future__ import annotations
 
-from _common import make_env, parser, run_dir, train
+from _common import make_env, overrides, parser, run_dir, train
 
 
 def main(argv=None):
@@ -22,8 +23,8 @@ def main(argv=None):
     from stable_baselines3 import PPO
 
     out = run_dir(a.logdir, "ppo", a.env, a.seed)
-    env = make_env(a.env, a.scenario, a.n_envs, out)
-    kw = dict(gamma=0.0, gae_lambda=1.0, n_steps=16) if a.env == "search" else dict(gamma=1.0, n_steps=256)
+    env = make_env(a.env, a.scenario, a.n_envs, out, overrides(a.set))
+    kw = dict(gamma=0.0, gae_lambda=1.0, n_steps=16) if a.env == "search" else dict(gamma=1.0, n_steps=min(256, max(a.steps // a.n_envs, 8)))
     model = PPO("MlpPolicy", env, seed=a.seed, verbose=0, device="cpu", batch_size=64, **kw)
     train(model, out, a.steps, a.checkpoint_every)
 
