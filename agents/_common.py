@@ -62,8 +62,8 @@ def train(model, out: pathlib.Path, steps: int, checkpoint_every: int) -> None:
 
     model.set_logger(configure(str(out), ["csv", "stdout"]))
     n_envs = model.get_env().num_envs
-    model.learn(steps, callback=CheckpointCallback(max(1, checkpoint_every // n_envs), str(out), "ckpt"), log_interval=1,
-                progress_bar=False)
+    model.learn(steps, callback=CheckpointCallback(max(1, checkpoint_every // n_envs), str(out), "ckpt"),
+                log_interval=1, progress_bar=False)
     model.save(out / "final.zip")
     env = model.get_env()
     if hasattr(env, "obs_rms"):                   # VecNormalize statistics, needed to reuse the policy

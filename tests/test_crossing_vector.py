@@ -130,6 +130,7 @@ def test_sb3_adapter_autoresets(sc):
         if dones.any():
             i = int(np.flatnonzero(dones)[0])
             assert "terminal_observation" in infos[i] and "episode" in infos[i]
-            assert infos[i]["episode_scenario"].vehicles[0].speed_profile
+            replay = venv.venv.episode_scenario(infos[i]["episode_overrides"])
+            assert len(replay.vehicles[0].speed_profile) >= 3
             return
     raise AssertionError("no episode ended")

@@ -36,9 +36,11 @@ class CrossingVectorEnv(VectorEnv):
     Keywords as :class:`~vbi_env.envs.crossing.CrossingEnv`, plus ``num_envs``
     and ``record_members`` (member indices whose finished episodes are written
     to rerun; ``record_path`` may contain ``{member}`` and ``{episode}``).
-    ``infos`` is the gymnasium vector dict (arrays with ``_key`` masks); the
-    episodes are :attr:`episodes` (``episodes.episode_scenario(i)`` replays
-    member i's episode so far).
+    ``infos`` is the gymnasium vector dict (arrays with ``_key`` masks); a
+    finished episode's ``final_info`` has ``episode_overrides``: the scenario
+    overrides (speed profiles, entry times) that replay it open loop
+    (:meth:`episode_scenario`).  ``episodes.episode_scenario(i)`` gives member
+    i's running episode.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
@@ -61,6 +63,12 @@ class CrossingVectorEnv(VectorEnv):
         self.episode_count = np.zeros(self.num_envs, np.int64)
         self.rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         self.last_infos: list = []
+
+    def episode_scenario(self, episode_overrides: dict):
+        """The scenario that replays a finished episode (its ``final_info["episode_overrides"]``)."""
+        from ..scenario import with_overrides
+
+        return with_overrides(self.episodes.scenario, episode_overrides)
 
     def _seed(self, seed):
         if seed is None:
@@ -92,7 +100,7 @@ class CrossingVectorEnv(VectorEnv):
                 if b in self.record_members and not r.info["diverged"][b]:
                     path = self.record_path.format(member=b, episode=int(self.episode_count[b]))
                     self.last_infos[b]["recording"] = record_replay(self.episodes, int(b), path)
-                self.last_infos[b]["episode_scenario"] = self.episodes.episode_scenario(int(b))
+                self.last_infos[b]["episode_overrides"] = self.episodes.episode_overrides(int(b))
             final_obs = np.empty(self.num_envs, dtype=object)
             final_info = np.empty(self.num_envs, dtype=object)
             for b in np.flatnonzero(ended):
