@@ -447,12 +447,27 @@ def dump_scenario(sc: Scenario, path) -> pathlib.Path:
     return atomic_write_text(path, tomli_w.dumps(raw))
 
 
+#: tyre-road adhesion assumed when checking scripted speed profiles (model-spec 2.5)
+PROFILE_ADHESION_MU = 0.8
+
+
 def warn_speed(sc: Scenario, vehicle_models) -> None:
-    """Warn (stderr) when a vehicle is faster than its type's maximum."""
+    """Warn (stderr) when a vehicle is faster than its type's maximum, or its
+    ``speed_profile`` brakes or accelerates harder than ``mu g`` or its type's limits."""
+    from .vehicles.static_loads import G_MPS2
+
     for i, (spec, model) in enumerate(zip(sc.vehicles, vehicle_models)):
-        if spec.speed_mps > model.max_speed_mps * (1 + 1e-9):
-            warnings.warn(f"vehicles.{i}: {spec.speed_mps * 3.6:.1f} km/h exceeds the maximum "
+        top = max([spec.speed_mps] + [v for _, v in spec.speed_profile])
+        if top > model.max_speed_mps * (1 + 1e-9):
+            warnings.warn(f"vehicles.{i}: {top * 3.6:.1f} km/h exceeds the maximum "
                           f"{model.max_speed_mps * 3.6:.0f} km/h of {model.name}", stacklevel=2)
+        for (x0, v0), (x1, v1) in zip(spec.speed_profile, spec.speed_profile[1:]):
+            acc = (v1 - v0) / (x1 - x0) * (v0 if v1 < v0 else v1)      # a = v dv/ds, largest at the faster end
+            limit = min(PROFILE_ADHESION_MU * G_MPS2, model.max_braking_mps2 if acc < 0 else model.max_traction_mps2)
+            if abs(acc) > limit * (1 + 1e-9):
+                warnings.warn(f"vehicles.{i}.speed_profile: {acc:+.2f} m/s^2 between x = {x0:g} and {x1:g} m exceeds "
+                              f"the limit {limit:.2f} m/s^2 of {model.name} (mu = {PROFILE_ADHESION_MU})",
+                              stacklevel=2)
 
 
 def parse_sets(items) -> dict:
