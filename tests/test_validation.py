@@ -338,13 +338,14 @@ def test_crossing_env_rejects_non_finite_actions_and_never_emits_nan(crossing_en
     env = crossing_env(control_interval=0.05)
     obs, info = env.reset(seed=0)
     assert np.all(np.isfinite(obs)) and _finite(info)
-    for bad in ([np.nan], [np.inf], ["x"], [1.0, 2.0]):
+    # one vehicle: a speed command and an entry delay
+    for bad in ([np.nan, 0.0], [0.0, np.inf], ["x", 0.0], [1.0], [1.0, 2.0, 3.0]):
         with pytest.raises(ValueError, match="action"):
-            env.step(np.array(bad, dtype=object) if bad == ["x"] else np.array(bad))
+            env.step(np.array(bad, dtype=object) if "x" in bad else np.array(bad))
     rng = np.random.default_rng(1)
     done = False
     while not done:
-        obs, reward, terminated, truncated, info = env.step(rng.uniform(-1, 1, 1))
+        obs, reward, terminated, truncated, info = env.step(rng.uniform(-1, 1, 2))
         assert np.all(np.isfinite(obs)) and np.isfinite(reward) and _finite(info)
         done = terminated or truncated
 
