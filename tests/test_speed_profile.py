@@ -16,7 +16,7 @@ from vbi_env.scenario import dump_scenario, load_scenario, with_overrides
 from vbi_env.simulation import simulate
 
 SCEN = pathlib.Path(__file__).resolve().parents[1] / "scenarios"
-BRAKING = [[-30.0, 80.0], [0.0, 80.0], [12.0, 40.0]]
+BRAKING = [[-30.0, 80.0], [11.454, 40.0]]      # peak deceleration 5.96 m/s^2
 
 
 def test_time_at_travel_closed_form():
@@ -67,7 +67,7 @@ def test_profile_and_speed_exclusive():
 
 
 def test_braking_shows_load_transfer_and_replays(tmp_path):
-    """Braking 80 -> 40 km/h over the first 12 m of span 1: the steer axle's peak
+    """Braking 80 -> 40 km/h from the approach to the end of span 1: the steer axle's peak
     force rises, the trailer's falls, against the constant-speed crossing; the
     dumped scenario replays to the same objective."""
     brake = simulate(_scania(speed_profile=BRAKING))
@@ -80,3 +80,18 @@ def test_braking_shows_load_transfer_and_replays(tmp_path):
     path = dump_scenario(brake.scenario, tmp_path / "brake.toml")
     again = simulate(load_scenario(path), record_history=False)
     assert again.objective == pytest.approx(brake.objective, rel=1e-12)
+
+
+def test_search_params_over_profile_values():
+    from vbi_env.search.space import SearchSpace, params_to_scenario
+
+    sc = load_scenario(SCEN / "asvej_beam_scania_braking.toml",
+                       {"search.params": [{"key": "vehicles.0.speed_profile.1.1", "low": 30.0, "high": 60.0}]})
+    space = SearchSpace.from_scenario(sc)
+    assert space.keys == ("vehicles.0.speed_profile.1.1",)
+    assert params_to_scenario(sc, [45.0]).vehicles[0].speed_profile[1][1] == pytest.approx(12.5)
+
+
+def test_profile_harder_than_the_limits_warns():
+    with pytest.warns(UserWarning, match=r"speed_profile: -\d+\.\d+ m/s\^2 .* exceeds the limit 6\.00"):
+        simulate(_scania(speed_profile=[[0.0, 80.0], [10.0, 40.0]]), record_history=False)
