@@ -62,8 +62,8 @@ def test_profile_and_speed_exclusive():
     with pytest.raises(ScenarioError, match="speed_profile or speed_kmh"):
         scenario_from_dict(raw, base_dir=SCEN)
     # a sweep / --set of one profile value keeps the profile
-    sc = with_overrides(_scania(speed_profile=BRAKING), {"vehicles.0.speed_profile.2.1": 50.0})
-    assert sc.vehicles[0].speed_profile[2][1] == pytest.approx(50.0 / 3.6)
+    sc = with_overrides(_scania(speed_profile=BRAKING), {"vehicles.0.speed_profile.1.1": 50.0})
+    assert sc.vehicles[0].speed_profile[1][1] == pytest.approx(50.0 / 3.6)
 
 
 def test_braking_shows_load_transfer_and_replays(tmp_path):
