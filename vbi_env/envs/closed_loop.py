@@ -17,6 +17,11 @@ Control law (the action table is in :class:`~vbi_env.envs.crossing.CrossingEnv`)
   throughout it) stays in ``[v_min, v_max_i]``.  ``|a| <= g v`` never exceeds
   the commanded magnitude.  A piecewise-linear speed in travel is exactly a
   ``speed_profile``: the episode replays as a scenario (:meth:`episode_raw`).
+* Timing: commands start on solver steps.  The last solver step of every
+  interval waits for the next command (its last RK4 stage, at the command
+  time, sees the new piece, exactly as one open-loop run of the driven
+  profile does), so an observation is the state one solver step before the
+  interval's end; the episode's final state is complete.
 * Entry delay ``d_i`` in [-1, 1] per vehicle, used on the first step of an
   episode only (every vehicle is then on its approach): the entry time
   shifts by ``d_i max_entry_delay_s`` (negative: earlier), and the member's
@@ -311,11 +316,16 @@ class CrossingEpisodes:
         s, _, _ = travel_state(kin, self.t)
         s_leave = self.length_m + self.vehicle_length[None, :]
         new = np.isnan(self.leave_time) & (s >= s_leave) & ~self.done[:, None]
-        piece = np.where(s_leave >= kin.seg_s[:, :, 1], 1, 0)[:, :, None]    # the piece it left on
-        at = lambda f: np.take_along_axis(getattr(kin, f), piece, axis=2)[:, :, 0]  # noqa: E731
+        if not new.any():
+            return self._update_final_steps()
+        current = s_leave >= kin.seg_s[:, :, 1]                         # it left on the current piece
+        at = lambda f: np.where(current, getattr(kin, f)[:, :, 1], getattr(kin, f)[:, :, 0])  # noqa: E731
         with np.errstate(invalid="ignore"):
             tau = time_to_travel(s_leave - at("seg_s"), at("seg_v"), at("seg_g"))
         self.leave_time = np.where(new, at("seg_t") + tau, self.leave_time)
+        self._update_final_steps()
+
+    def _update_final_steps(self):
         known = np.all(np.isfinite(self.leave_time), axis=1) & (self.final_steps < 0) & ~self.done
         for b in np.flatnonzero(known):
             t_end = float(self.leave_time[b].max()) + self.scenario.free_vibration_s

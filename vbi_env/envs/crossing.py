@@ -88,6 +88,9 @@ class CrossingEnv(gym.Env):
     | last                  | time since the start of the run                          | 0            | time_limit  | s    |
 
     ``s_bound = approach_length + bridge length + longest vehicle + travel_margin``.
+    Observations are taken one solver step (``solver.dt``) before the end of
+    the interval: that step is integrated with the next command, so the
+    command's first instant is treated as in an open-loop run (exact replay).
     The effects are the scenario's ``[[effects]]`` (or the model-spec defaults);
     the reference static extreme is ``search.reference_static`` or the static
     design envelope of the scenario (:func:`vbi_env.simulation.static_envelope`).

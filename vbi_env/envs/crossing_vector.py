@@ -62,7 +62,7 @@ class CrossingVectorEnv(VectorEnv):
         self.record_path = None if record_path is None else str(record_path)
         self.episode_count = np.zeros(self.num_envs, np.int64)
         self.rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
-        self.last_infos: list = []
+        self.last_step_info: dict = {}
 
     def episode_scenario(self, episode_overrides: dict):
         """The scenario that replays a finished episode (its ``final_info["episode_overrides"]``)."""
@@ -93,19 +93,19 @@ class CrossingVectorEnv(VectorEnv):
         effects = self.episodes.effects
         infos = {key: value for key, value in r.info.items()}
         infos.update({"_" + key: np.ones(self.num_envs, bool) for key in r.info})
-        self.last_infos = [member_info(r.info, b, effects) for b in range(self.num_envs)]
+        self.last_step_info = r.info
         obs = r.obs
         if ended.any():
-            for b in np.flatnonzero(ended):
-                if b in self.record_members and not r.info["diverged"][b]:
-                    path = self.record_path.format(member=b, episode=int(self.episode_count[b]))
-                    self.last_infos[b]["recording"] = record_replay(self.episodes, int(b), path)
-                self.last_infos[b]["episode_overrides"] = self.episodes.episode_overrides(int(b))
             final_obs = np.empty(self.num_envs, dtype=object)
             final_info = np.empty(self.num_envs, dtype=object)
             for b in np.flatnonzero(ended):
+                info = member_info(r.info, b, effects)
+                if b in self.record_members and not r.info["diverged"][b]:
+                    path = self.record_path.format(member=b, episode=int(self.episode_count[b]))
+                    info["recording"] = record_replay(self.episodes, int(b), path)
+                info["episode_overrides"] = self.episodes.episode_overrides(int(b))
                 final_obs[b] = obs[b].copy()
-                final_info[b] = self.last_infos[b]
+                final_info[b] = info
             idx = np.flatnonzero(ended)
             obs = obs.copy()
             obs[idx] = self.episodes.reset(idx, [self.rngs[b] for b in idx])
@@ -154,8 +154,9 @@ class SB3CrossingVecEnv(_sb3_base()):
         self._lengths += 1
         dones = term | trunc
         out = []
-        for i, info in enumerate(self.venv.last_infos):
-            d = dict(info)
+        for i in range(self.num_envs):
+            d = infos["final_info"][i] if dones[i] else member_info(infos, i, self.venv.episodes.effects)
+            d = dict(d)
             if dones[i]:
                 d["terminal_observation"] = infos["final_obs"][i]
                 d["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
