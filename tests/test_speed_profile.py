@@ -72,14 +72,27 @@ def test_braking_shows_load_transfer_and_replays(tmp_path):
     dumped scenario replays to the same objective."""
     brake = simulate(_scania(speed_profile=BRAKING))
     const = simulate(_scania(speed_kmh=80.0))
-    names = list(brake.system.wheel_names)
-    front = [i for i, n in enumerate(names) if "tractor/axle1" in n]
-    F_b = brake.history["wheel_force_N"][:, 0, :] if brake.history["wheel_force_N"].ndim == 3 else brake.history["wheel_force_N"]
-    F_c = const.history["wheel_force_N"][:, 0, :] if const.history["wheel_force_N"].ndim == 3 else const.history["wheel_force_N"]
-    assert F_b[:, front].max() > 1.15 * F_c[:, front].max()
+    axle = lambda r, name: _axle_force_N(r, name)  # noqa: E731
+    assert axle(brake, "tractor/axle1").max() > 2.0 * axle(const, "tractor/axle1").max()     # 105 vs 33 kN
+    assert axle(brake, "trailer/axle1").min() < 0.9 * axle(const, "trailer/axle1").min()     # 73 vs 87 kN
+    # braking moves load between axles; averaged over the braking the total stays the weight
+    # (the abrupt onset makes the heave oscillate by up to ~9 %)
+    n = len(brake.system.wheel_names)
+    F = np.asarray(brake.history["wheel_force_N"]).reshape(-1, n).sum(axis=1)
+    x = np.asarray(brake.history["wheel_x_m"]).reshape(-1, n)[:, 0]
+    braking = (x > -30.0) & (x < 11.454)
+    weight = brake.system.vehicles[0].total_mass_kg * 9.81
+    assert F[braking].mean() == pytest.approx(weight, rel=0.01)
     path = dump_scenario(brake.scenario, tmp_path / "brake.toml")
     again = simulate(load_scenario(path), record_history=False)
     assert again.objective == pytest.approx(brake.objective, rel=1e-12)
+
+
+def _axle_force_N(result, axle: str) -> np.ndarray:
+    """Summed wheel force (N) of one axle over the recorded history."""
+    names = list(result.system.wheel_names)
+    F = np.asarray(result.history["wheel_force_N"]).reshape(-1, len(names))
+    return F[:, [i for i, n in enumerate(names) if f"/{axle}/" in n]].sum(axis=1)
 
 
 def test_search_params_over_profile_values():

@@ -12,6 +12,12 @@ Units are SI; ``xi`` is forward from the CG of the module the item belongs to,
     description = "..."           # optional free text
     max_speed_kmh = 90.0          # required, > 0
 
+    [longitudinal]                # optional (model-spec 2.5; vbi_env/vehicles/longitudinal.py)
+    axle_height = 0.52            # m, >= 0, wheel-centre height (the axle masses' inertia acts there)
+    max_braking = 6.0             # m/s^2, > 0 (default: unlimited), the type's braking limit
+    max_traction = 1.0            # m/s^2, > 0 (default: unlimited), the type's traction limit
+    force_split = "static"        # tyre forces in proportion to the static axle loads (the only choice)
+
     [suspensions.<set>]           # named suspension parameter sets, values PER SPRING
     k_s = 1800e3                  # N/m, >= 0
     c_s = 5000.0                  # N s/m, >= 0 (viscous)
@@ -27,6 +33,7 @@ Units are SI; ``xi`` is forward from the CG of the module the item belongs to,
     mass = 4500.0                 # kg, > 0, sprung mass only (axle masses are given per axle)
     pitch_inertia = 41111.0       # kg m^2 about the CG, transverse axis, > 0
     roll_inertia = 4604.0         # kg m^2 about the CG, longitudinal axis, > 0
+    cg_height = 1.0               # m above the road, >= 0 (default 0: no pitch from accelerating)
 
       [[modules.axles]]           # kind = "solid": rigid axle, DOFs heave + roll
       kind = "solid"
@@ -56,6 +63,7 @@ Units are SI; ``xi`` is forward from the CG of the module the item belongs to,
     rear = "trailer"              # the towed module
     xi_front = -1.80              # m, fifth-wheel point on the front module (-b1)
     xi_rear = 5.61                # m, kingpin on the rear module (+a1)
+    height = 1.15                 # m above the road, >= 0: where it transmits the longitudinal force
 
 Rules: the modules and hinges form one chain (``n_modules - 1`` hinges, each
 module towing at most one and towed by at most one module).  Load-sharing
