@@ -162,8 +162,10 @@ def describe_vehicle(model: VehicleModel) -> dict:
     """JSON-ready summary used by ``vbi vehicle --json``.
 
     Keys: name, n_dof, n_wheels, total_mass_kg, max_speed_kmh, axle_loads_kg,
-    hinge_loads_kg, frequencies_hz.
+    hinge_loads_kg, frequencies_hz, max_braking_mps2 and max_traction_mps2
+    (the type's longitudinal limits, None if unlimited).
     """
+    finite = lambda x: float(x) if np.isfinite(x) else None  # noqa: E731
     return {
         "name": model.name,
         "n_dof": model.n_dof,
@@ -173,4 +175,6 @@ def describe_vehicle(model: VehicleModel) -> dict:
         "axle_loads_kg": {k: float(v) for k, v in model.axle_loads_kg.items()},
         "hinge_loads_kg": {k: float(v) for k, v in model.hinge_loads_kg.items()},
         "frequencies_hz": [float(f) for f in natural_frequencies_hz(model)],
+        "max_braking_mps2": finite(model.max_braking_mps2),
+        "max_traction_mps2": finite(model.max_traction_mps2),
     }
