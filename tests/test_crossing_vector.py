@@ -136,18 +136,12 @@ def test_sb3_adapter_autoresets(sc):
     raise AssertionError("no episode ended")
 
 
-def test_vector_env_records_selected_members(tmp_path):
-    from vbi_env.scenario import scenario_from_dict
-
-    sc = scenario_from_dict({
-        "name": "vec-record", "free_vibration": 0.1,
-        "bridge": {"model": "beam", "spans": [10.0], "EI": 1e10, "mass_per_length": 2e4, "width": 6.0, "n_modes": 2},
-        "road": {"profile": "smooth", "approach_length": 2.0}, "solver": {"dt": 0.002},
-        "vehicles": [{"type": "sprung-mass", "mass": 5000.0, "stiffness": 2e6, "speed_kmh": 72.0}]})
-    venv = CrossingVectorEnv(sc, num_envs=3, record_members=(1,), record_path=str(tmp_path / "m{member}-{episode}.rrd"))
+def test_vector_env_records_selected_members(sc, tmp_path):
+    venv = CrossingVectorEnv(sc, num_envs=3, control_interval=0.5, record_members=(1,),
+                             record_path=str(tmp_path / "m{member}-{episode}.rrd"))
     venv.reset(seed=0)
     for _ in range(100):
-        _, _, term, trunc, infos = venv.step(np.zeros((3, 2), np.float32))
+        _, _, term, trunc, infos = venv.step(np.zeros((3, 4), np.float32))
         if (term | trunc).any():
             break
     assert infos["final_info"][1]["recording"].endswith("m1-0.rrd")
