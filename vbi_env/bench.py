@@ -198,10 +198,11 @@ def _beam_case(path, sizes, quiet: bool) -> dict:
     from .bridge import build_bridge
     from .coupling.kernels import flops_per_member_step
     from .scenario import load_scenario
-    from .simulation import assemble, simulate
+    from .simulation import assemble, simulate, simulate_batch
 
     sc = load_scenario(path)
     simulate(sc, record_history=False)                       # numba warm for this case
+    simulate_batch(batch_members(sc, 2, seed=0))
     old = os.environ.get("VBI_CACHE_DIR")
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["VBI_CACHE_DIR"] = tmp                    # a cold disk cache
@@ -237,7 +238,7 @@ def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False,
     from .bridge import build_bridge
     from .coupling.kernels import flops_per_member_step
     from .scenario import load_scenario
-    from .simulation import simulate
+    from .simulation import simulate, simulate_batch
 
     path = pathlib.Path(scenario) if scenario else default_scenario_path()
     overrides = dict(overrides or {})
@@ -258,6 +259,7 @@ def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False,
     bridge_s = time.perf_counter() - t
     t = time.perf_counter()
     warm = simulate(sc, record_history=False, bridge=bridge)         # numba: load the cache / compile
+    simulate_batch(batch_members(sc, 2, seed=0))                      # ... and the SIMD block kernels
     warmup_s = time.perf_counter() - t
     _log(f"bench: {sc.name}: {warm.n_steps} steps of {sc.dt_s * 1e3:g} ms ({warm.sim_time_s:.2f} s simulated), "
          f"bridge built in {bridge_s:.2f} s, warm-up {warmup_s:.2f} s", quiet)

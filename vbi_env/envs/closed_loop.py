@@ -35,7 +35,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..effects.daf import daf as daf_of, peak_ratio, signed_extremes
-from ..scenario import Scenario, load_scenario, with_overrides
+from ..scenario import Scenario, effect_side, load_scenario, with_overrides
 from ..validation import env_number
 from ..vehicles.static_loads import G_MPS2
 
@@ -172,7 +172,10 @@ class CrossingEpisodes:
         if sc.search.reference_static:
             ref = np.array([float(sc.search.reference_static.get(n, r)) for n, r in zip(names, ref)])
         self.reference = np.asarray(ref, float)
-        self.chosen = np.array([not sc.search.effects or n in sc.search.effects for n in names])
+        # a side-specific name ("name:negative") selects its effect; the running objective takes
+        # the side of the larger static magnitude, the final one (collect_results) the named side
+        wanted = {effect_side(n)[0] for n in sc.search.effects}
+        self.chosen = np.array([not wanted or n in wanted for n in names])
         self.layout = self.system.layout
         self.E = len(self.effects)
         self.wheel_slices = self.system.wheel_slices
