@@ -54,13 +54,17 @@ def test_bad_profiles_name_the_key(bad, msg):
         _scania(speed_profile=bad)
 
 
-def test_profile_and_speed_exclusive():
+def test_profile_replaces_the_constant_speed():
+    """interface.md's example gives speed_kmh and speed_profile in one table: the
+    profile sets the motion (the same crossing as the profile alone)."""
     sc = load_scenario(SCEN / "asvej_beam_scania.toml")
     raw = dict(sc.raw)
     raw["vehicles"] = [dict(raw["vehicles"][0], speed_profile=BRAKING)]
     from vbi_env.scenario import scenario_from_dict
-    with pytest.raises(ScenarioError, match="speed_profile or speed_kmh"):
-        scenario_from_dict(raw, base_dir=SCEN)
+    both = scenario_from_dict(raw, base_dir=SCEN)
+    alone = _scania(speed_profile=BRAKING)
+    assert both.vehicles[0].speed_profile == alone.vehicles[0].speed_profile
+    assert simulate(both, record_history=False).daf_max == simulate(alone, record_history=False).daf_max
     # a sweep / --set of one profile value keeps the profile
     sc = with_overrides(_scania(speed_profile=BRAKING), {"vehicles.0.speed_profile.1.1": 50.0})
     assert sc.vehicles[0].speed_profile[1][1] == pytest.approx(50.0 / 3.6)

@@ -320,10 +320,15 @@ def _parse_vehicles(top: Table) -> list:
     vehicles = []
     for v in tables:
         profile = _speed_profile(v)
+        if "speed_kmh" in v and "speed_mps" in v:
+            raise v.where.problem("give speed_kmh or speed_mps, not both")
         if profile:
             speed = profile[0][1]
-        elif ("speed_kmh" in v) == ("speed_mps" in v):
-            raise v.where.problem("give exactly one of speed_kmh, speed_mps or speed_profile")
+            for key in ("speed_kmh", "speed_mps"):       # checked, but the profile sets the motion
+                if key in v:
+                    v.number(key, ge=MIN_SPEED_KMH / (1.0 if key == "speed_kmh" else 3.6))
+        elif "speed_kmh" not in v and "speed_mps" not in v:
+            raise v.where.problem("give one of speed_kmh, speed_mps or speed_profile")
         else:
             speed = (v.number("speed_kmh", ge=MIN_SPEED_KMH) / 3.6 if "speed_kmh" in v
                      else v.number("speed_mps", ge=MIN_SPEED_KMH / 3.6))
@@ -353,13 +358,15 @@ def _parse_vehicles(top: Table) -> list:
 
 
 def _speed_profile(v: Table) -> tuple:
-    """The vehicle's ``speed_profile`` as ``(x_m, speed_mps)`` pairs, () if none;
-    it replaces ``speed_kmh`` / ``speed_mps`` (giving both is an error)."""
+    """The vehicle's ``speed_profile`` as ``(x_m, speed_mps)`` pairs, () if none.
+
+    It replaces ``speed_kmh`` / ``speed_mps`` (interface.md; a table may give
+    both, as the interface's example does).  Outside its points the speed
+    stays at the end values: switching to ``speed_kmh`` there would be a jump
+    in speed, an infinite acceleration that model-spec 2.5's longitudinal
+    dynamics cannot carry."""
     if "speed_profile" not in v:
         return ()
-    for key in ("speed_kmh", "speed_mps"):
-        if key in v:
-            raise v.where.problem(f"give speed_profile or {key}, not both")
     points = speed_profile(v.where.at("speed_profile"), v.get("speed_profile"), min_speed_kmh=MIN_SPEED_KMH,
                            max_abs_x_m=MAX_PROFILE_X_M)
     return tuple((x, kmh / 3.6) for x, kmh in points)
