@@ -12,8 +12,12 @@ The gymnasium environments ``vbi_env/Crossing-v0`` and
 """
 from __future__ import annotations
 
-from .errors import DivergenceError, ScenarioError
-from .scenario import Scenario, dump_scenario, load_scenario, scenario_from_dict, with_overrides
+from .cache import configure_numba_cache
+
+configure_numba_cache()             # before any jitted module is imported
+
+from .errors import DivergenceError, ScenarioError  # noqa: E402
+from .scenario import Scenario, dump_scenario, load_scenario, scenario_from_dict, with_overrides  # noqa: E402
 
 __version__ = "0.1.0"
 __all__ = ["load_scenario", "scenario_from_dict", "with_overrides", "dump_scenario", "simulate",

@@ -16,6 +16,7 @@ import hashlib
 import json
 import os
 import pathlib
+import shutil
 import warnings
 import zipfile
 
@@ -109,3 +110,50 @@ def bridge_store() -> BoundedStore:
     :func:`vbi_env.simulation.bridge_cache_key`: a built bridge also keeps its
     sampled tables, so every later crossing on it reuses them."""
     return bounded_store("bridges", BRIDGE_CACHE_SIZE)
+
+
+# ------------------------------------------------------------ numba's cache
+#: How many numba cache folders (one per state of the compiled sources) to keep.
+NUMBA_CACHES_KEPT = 3
+
+
+def compiled_sources_key(package_dir: pathlib.Path | None = None) -> str:
+    """sha256 (16 hex digits) of every package module that numba compiles.
+
+    Numba keys its on-disk cache by each function's own file, not by the
+    functions it inlines from other modules: after an edit or upgrade of
+    ``coupling/kernels.py``, a cached caller in ``solver/`` would run stale
+    machine code.  Keying the whole cache folder by all compiled sources at
+    once rules that out."""
+    root = pathlib.Path(package_dir or pathlib.Path(__file__).resolve().parent)
+    digest = hashlib.sha256()
+    marker = b"nb." + b"njit"              # (spelt in two so this file does not match itself)
+    for path in sorted(root.rglob("*.py")):
+        text = path.read_bytes()
+        if marker in text:
+            digest.update(str(path.relative_to(root)).encode() + b"\0" + text)
+    return digest.hexdigest()[:16]
+
+
+def configure_numba_cache() -> pathlib.Path | None:
+    """Point numba's cache at ``$VBI_CACHE_DIR/numba/<compiled_sources_key>``
+    (unless the user set ``NUMBA_CACHE_DIR``), pruning all but the newest
+    :data:`NUMBA_CACHES_KEPT` folders.  Call before any jitted module is
+    imported; returns the folder (None when the user's setting stands or the
+    folder cannot be made)."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return None
+    import numba
+
+    base = cache_root() / "numba"
+    folder = base / compiled_sources_key()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        os.utime(folder)
+        old = sorted((p for p in base.iterdir() if p.is_dir() and p != folder), key=lambda p: p.stat().st_mtime)
+        for stale in old[: max(len(old) - (NUMBA_CACHES_KEPT - 1), 0)]:
+            shutil.rmtree(stale, ignore_errors=True)
+    except OSError:
+        return None
+    numba.config.CACHE_DIR = str(folder)
+    return folder
