@@ -49,13 +49,12 @@ import numpy as np
 #: is bit-identical whatever its block width and its batch neighbours.
 FAST = False
 
-#: Batch members per block: the SIMD width of the kernels (8 doubles = one
-#: AVX-512 register, two AVX2 registers).  The kernels take the width as a
-#: tuple ``lanes`` of that length (:func:`lanes_of`): its length is a
-#: compile-time constant, so the lane loops have constant trip counts (fully
-#: vectorised for 8, eliminated for a lone member), one compiled
-#: specialisation per width.
-LANES = 8
+#: Most batch members per block (the lane loops run over the members of a
+#: block; 16 measured best on the 2-core AVX2/AVX-512 machine: 8 gave 25 %
+#: more cost per member, 32 and 64 no less).  The kernels take a tuple
+#: ``lanes`` (:func:`lanes_of`) whose length tells a lone member (1: the lane
+#: loops vanish at compile time) from a block (its width read at run time).
+LANES = 16
 
 
 def lanes_of(width: int) -> tuple:
@@ -282,7 +281,10 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
                 ln = line[l]
                 phi[w, j, l] = on * ((1.0 - f) * phi_t[ln, i, j] + f * phi_t[ln, i + 1, j])
                 dphi[w, j, l] = on * ((1.0 - f) * dphi_t[ln, i, j] + f * dphi_t[ln, i + 1, j])
-        if nr > 0 and with_residual:
+        on_somewhere = False
+        for l in range(W):
+            on_somewhere = on_somewhere or on_[w, l] != 0.0
+        if nr > 0 and with_residual and on_somewhere:       # off the deck everywhere: psi unused
             for l in range(W):
                 g = min(max(x_m[w, l] * inv_dr, 0.0), npsi - 1.0)
                 i = min(int(g), npsi - 2)

@@ -1,9 +1,10 @@
 """Fixed-step classical Runge-Kutta (RK4) integration of a whole batch.
 
-The batch is cut into blocks of :data:`~vbi_env.coupling.kernels.LANES`
-members; ``numba.prange`` spreads the blocks over the cores and, inside a
-block, every loop runs over the members (SIMD).  A block is integrated in
-structure-of-arrays form (state ``(n, LANES)``); members that have finished
+The batch is cut into blocks of at most :data:`~vbi_env.coupling.kernels.LANES`
+members (:func:`block_width`: one block per core at least); ``numba.prange``
+spreads the blocks over the cores and, inside a block, every loop runs over
+the members (SIMD).  A block is integrated in structure-of-arrays form
+(state ``(n, width)``); members that have finished
 (or diverged, or pad the last block) are frozen by a mask, so a member's
 result never depends on which other members share its batch.
 
@@ -142,8 +143,7 @@ def rk4_step(y, dt, S, tp0, tph, tp1, sw, k1, k2, k3, k4, ytmp, active, lanes):
     """One classical RK4 step of the block in place (lanes with ``active`` False
     keep their state).  ``k1`` must already hold ``rhs`` at (t, y) with ``tp0``,
     the residual loop solved there; stages 2-4 reuse its residual deflection."""
-    n = y.shape[0]
-    W = len(lanes)
+    n, W = y.shape
     h2 = 0.5 * dt
     for i in range(n):
         for l in range(W):
@@ -186,7 +186,7 @@ def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lane
     last_dyn, last_st, last_force = mon.last_dyn, mon.last_st, mon.last_force
     fmax, fmin, lift = mon.force_max_N, mon.force_min_N, mon.lift_off
     on = tp.on
-    for l in range(len(lanes)):
+    for l in range(yb.shape[1]):
         if not live[l]:
             continue
         b = members[l]
@@ -233,7 +233,7 @@ def _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
     """Integrate members ``b0 .. b0 + W - 1`` (W = the block width of ``wk``;
     members past the batch are padding)."""
     B, n = y.shape
-    W = len(lanes)
+    W = wk.k1.shape[1]
     members = np.empty(W, dtype=np.int64)
     todo = np.zeros(W, dtype=np.int64)
     live = np.zeros(W, dtype=np.bool_)
@@ -298,17 +298,25 @@ def _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
 
 @nb.njit(parallel=True, cache=True, error_model="numpy")
 def _advance(y, t, n_steps, steps_left, dt, vehicle, bridge, effect, options, K, mon, hist, record, observe_end,
-             lanes):
+             lanes, width):
     # the table groups come in flat: numba's parallel loop cannot take a
     # tuple of tuples of arrays as an argument, so the body regroups them
     B, n = y.shape
-    width = len(lanes)
     n_blocks = (B + width - 1) // width
     ne = effect.modal.shape[0]
     for k in nb.prange(n_blocks):
         S = Tables(vehicle, bridge, effect, options)
         wk = _block_work(S, n, ne, width)
         _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, k * width, wk, lanes)
+
+
+def block_width(batch: int, threads: int) -> int:
+    """Members per block: every core gets a block, blocks hold at most
+    :data:`~vbi_env.coupling.kernels.LANES` members; a lone member runs the
+    scalar kernels."""
+    if batch <= 1:
+        return 1
+    return int(max(2, min(LANES, -(-batch // max(threads, 1)))))
 
 
 def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.ndarray, monitor: Monitor,
@@ -336,9 +344,10 @@ def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.n
     else:
         record = True
     S = system.tables
+    width = block_width(y.shape[0], nb.get_num_threads())
     _advance(y, t, int(n_steps), steps_left, float(system.dt_s), S.vehicle, S.bridge, S.effect, S.options,
              system.kin, monitor.arrays(), history.arrays(), record, observe_end,
-             lanes_of(1 if y.shape[0] == 1 else LANES))
+             lanes_of(1 if width == 1 else 2), width)
 
 
 def travel(system, t_s: np.ndarray):
