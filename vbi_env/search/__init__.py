@@ -26,6 +26,7 @@ __all__ = ["run_search", "register_method", "METHODS"]
 #: extended by :func:`register_method` (argparse choices read it as a list of names).
 METHODS: dict[str, str] = {name: f"vbi_env.search.methods:{name}_search"
                            for name in ("random", "lhs", "grid", "cmaes", "bo")}
+METHODS["screen"] = "vbi_env.search.screen:screen_search"      # superposition screening
 
 
 def register_method(name: str, entry_point: str) -> None:

@@ -55,6 +55,7 @@ class Recorder:
         self.batch_cap = batch_cap
         self.executor = executor
         self._saved: list[dict] = []
+        self.notes: dict = {}           # method-specific results, saved in history.json
         self._wall0 = 0.0
         self._start = time.perf_counter()
         if self.out_dir is not None:
@@ -134,10 +135,22 @@ class Recorder:
         self._flush()
         return infos
 
+    def record_auxiliary(self, x, info: dict, wall_s: float) -> None:
+        """Count a crossing that is not a candidate of the search space (the
+        screen method's single-vehicle runs): a history row with ``info``
+        (``objective`` -inf, ``auxiliary`` True) that never becomes the best."""
+        if self.done:
+            raise BudgetExhausted()
+        x = np.asarray(x, float)
+        row = self._replay(x)
+        self._record(x, dict(info, auxiliary=True), None, wall_s if row is None else
+                     row["wall_s"] - (self.history[-1]["wall_s"] if self.history else 0.0), replayed=row is not None)
+        self._flush()
+
     def _record(self, x, info, scenario, wall_step, replayed=False):
         n = len(self.history) + 1
         self._wall0 += max(wall_step, 0.0)
-        improved = info["objective"] > self.best
+        improved = info["objective"] > self.best and not info.get("auxiliary")
         if improved:
             self.best_info = dict(info)
             if scenario is None and self.out_dir is not None and replayed:
@@ -162,7 +175,7 @@ class Recorder:
         atomic_write_text(self.out_dir / "history.json", json.dumps({
             "method": self.method, "seed": self.seed, "scenario": self.base.name,
             "objective": self.space.objective, "keys": list(self.space.keys), "budget": self.budget,
-            "history": rows}, indent=1, default=float))
+            "notes": self.notes, "history": rows}, indent=1, default=float))
         buf = io.StringIO()
         w = csv.writer(buf)
         w.writerow(["crossings", "objective", "best", "wall_s", "daf", "peak"] + [f"param:{k}" for k in self.space.keys])

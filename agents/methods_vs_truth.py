@@ -1,0 +1,178 @@
+"""Open-loop search methods against the certified optimum (issue 11, item 3).
+
+Runs ``vbi search`` methods (random, lhs, cmaes, bo, screen) at budgets 50 /
+200 / 1000 crossings over seeds, each into ``logs/methods/<method>-b<budget>-s<seed>``
+(resumable: a finished run is replayed from its history).  random, cmaes
+and bo propose the same first n candidates whatever the budget (seeded,
+budget-independent), so their result at a budget n is read from the first
+n crossings of a longer run of the same seed; lhs and screen plan for their
+budget and get one run per budget.  Runs go in the order of the plan and stop
+at ``--deadline-min`` (the summary covers what finished).
+
+Against the optimum ``opt`` of ``logs/certify/seed0/summary.json`` it
+reports, per method and budget: the fraction of the optimum's excess reached
+``(best - 1) / (opt - 1)`` (median, min, max over seeds) and the success
+rate (best within 0.5 % of the optimum); writes ``logs/methods/summary.json``
+and ``docs/methods_vs_truth.png`` (best vs crossings and vs wall-clock).
+
+    PYTHONPATH=. python agents/methods_vs_truth.py --objective peak
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+
+from vbi_env.search import run_search  # noqa: E402
+from vbi_env.search.compare import find_runs  # noqa: E402
+
+BUDGETS = (50, 200, 1000)
+PREFIX_METHODS = ("random", "cmaes", "bo")      # budget-independent proposals: a prefix is a shorter run
+SUCCESS_TOL = 0.005
+
+#: (method, budget, seeds) in the order they run: every method at 50 and 200 first, then 1000.
+PLAN = [
+    ("screen", 50, range(10)), ("lhs", 50, range(10)),
+    ("random", 200, range(5)), ("cmaes", 200, range(5)), ("bo", 200, range(5)),
+    ("screen", 200, range(5)), ("lhs", 200, range(5)),
+    ("random", 50, range(5, 10)), ("cmaes", 50, range(5, 10)), ("bo", 50, range(5, 10)),
+    ("screen", 1000, range(1)), ("cmaes", 1000, range(1)), ("random", 1000, range(1)), ("lhs", 1000, range(1)),
+    ("screen", 1000, range(1, 2)), ("cmaes", 1000, range(1, 2)), ("random", 1000, range(1, 2)),
+]
+
+
+def run_plan(scenario, objective, out: pathlib.Path, deadline_s: float, plan=PLAN) -> None:
+    start = time.perf_counter()
+    for method, budget, seeds in plan:
+        for seed in seeds:
+            if time.perf_counter() - start > deadline_s:
+                print(f"deadline reached: skipping {method} b{budget} s{seed} and later runs", flush=True)
+                return
+            folder = out / f"{method}-b{budget}-s{seed}"
+            t0 = time.perf_counter()
+            r = run_search(scenario, method=method, budget=budget, seed=seed, out_dir=folder, progress=False,
+                           overrides={"search.objective": objective})
+            (folder / "run.json").write_text(json.dumps({"method": method, "budget": budget, "seed": seed,
+                                                         "outer_wall_s": time.perf_counter() - t0}))
+            print(f"{method:7s} b{budget:5d} s{seed}: best {r['best_objective']:.5f} "
+                  f"({r['crossings']} crossings, {time.perf_counter() - t0:.1f} s)", flush=True)
+
+
+def best_at(history: list, n: int) -> float:
+    """Best objective within the first ``n`` crossings."""
+    vals = [h["objective"] for h in history[:n]]
+    return max(vals) if vals else float("-inf")
+
+
+def results_table(runs: list, opt: float) -> dict:
+    """``{method: {budget: {seeds, fraction_median, fraction_min, fraction_max,
+    success_rate, best_median}}}`` (prefixes of longer runs for
+    :data:`PREFIX_METHODS`; one value per (method, seed, budget))."""
+    values: dict = {}
+    for r in runs:
+        m, b = r["method"], int(r["budget"])
+        for budget in BUDGETS:
+            usable = budget == b or (m in PREFIX_METHODS and budget < b and len(r["history"]) >= budget)
+            if usable:
+                values.setdefault(m, {}).setdefault(budget, {})[r["seed"]] = best_at(r["history"], budget)
+    table: dict = {}
+    for m, per_budget in values.items():
+        for budget, by_seed in sorted(per_budget.items()):
+            best = np.array(list(by_seed.values()))
+            frac = (best - 1.0) / (opt - 1.0)
+            table.setdefault(m, {})[budget] = {
+                "seeds": sorted(by_seed), "best_median": float(np.median(best)), "best_max": float(best.max()),
+                "fraction_median": float(np.median(frac)), "fraction_min": float(frac.min()),
+                "fraction_max": float(frac.max()),
+                "success_rate": float(np.mean(best >= opt * (1.0 - SUCCESS_TOL)))}
+    return table
+
+
+def plot_curves(runs: list, opt: float, path: pathlib.Path, objective: str) -> None:
+    """Best found vs crossings and vs wall-clock, the median over seeds per
+    (method, budget) plus thin lines per run; the certified optimum dashed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5), sharey=True)
+    colors = dict(zip(("random", "lhs", "cmaes", "bo", "screen"), plt.rcParams["axes.prop_cycle"].by_key()["color"]))
+    styles = {50: ":", 200: "--", 1000: "-"}
+    groups: dict = {}
+    for r in runs:
+        groups.setdefault((r["method"], int(r["budget"])), []).append(r)
+    for (m, b), rs in sorted(groups.items()):
+        curves = []
+        for r in rs:
+            best = np.array([h["best"] for h in r["history"]], float)
+            best[~np.isfinite(best)] = np.nan                    # before screen's first verification
+            wall = np.array([h["wall_s"] for h in r["history"]], float)
+            n = np.arange(1, best.size + 1)
+            axes[0].plot(n, best, color=colors.get(m), ls=styles.get(b, "-"), lw=0.5, alpha=0.35)
+            axes[1].plot(wall, best, color=colors.get(m), ls=styles.get(b, "-"), lw=0.5, alpha=0.35)
+            curves.append(best)
+        k = min(c.size for c in curves)
+        med = np.nanmedian(np.stack([c[:k] for c in curves]), axis=0) if k else np.array([])
+        axes[0].plot(np.arange(1, k + 1), med, color=colors.get(m), ls=styles.get(b, "-"), lw=2,
+                     label=f"{m} b{b} ({len(rs)} seeds)")
+    for ax in axes:
+        ax.axhline(opt, color="k", ls="--", lw=1, label="certified optimum" if ax is axes[0] else None)
+        ax.axhline(opt * (1 - SUCCESS_TOL), color="k", ls=":", lw=0.8)
+        ax.set_xscale("log")
+        ax.grid(alpha=0.3)
+    axes[0].set_xlabel("crossings simulated")
+    axes[1].set_xlabel("wall-clock (s, simulation + screening; excl. optimiser overhead)")
+    axes[0].set_ylabel(f"best {objective} found")
+    lo = np.nanpercentile([h["best"] for r in runs for h in r["history"] if np.isfinite(h["best"])], 2)
+    axes[0].set_ylim(lo, opt + 0.25 * (opt - lo) / 4)
+    axes[0].legend(fontsize=7, ncol=2)
+    fig.suptitle("open-loop search methods against the certified optimum (dotted: -0.5 %)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--scenario", default="scenarios/asvej_beam_scania_goldhofer.toml")
+    p.add_argument("--objective", default="peak", choices=("peak", "daf"))
+    p.add_argument("--truth", default="logs/certify/seed0/summary.json")
+    p.add_argument("--out", default="logs/methods")
+    p.add_argument("--deadline-min", type=float, default=30.0, help="stop starting new runs after this many minutes")
+    p.add_argument("--summarize-only", action="store_true")
+    p.add_argument("--figure", default="docs/methods_vs_truth.png")
+    a = p.parse_args(argv)
+    out = pathlib.Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if not a.summarize_only:
+        run_plan(a.scenario, a.objective, out, 60.0 * a.deadline_min)
+    runs = find_runs([out])
+    for r in runs:
+        meta = json.loads((pathlib.Path(r["path"]) / "run.json").read_text()) if (pathlib.Path(r["path"]) / "run.json").is_file() else {}
+        r["outer_wall_s"] = meta.get("outer_wall_s")
+    opt = json.loads(pathlib.Path(a.truth).read_text())["results"][a.objective]["optimum"]
+    table = results_table(runs, opt)
+    walls: dict = {}
+    for r in runs:
+        walls.setdefault(f"{r['method']}-b{r['budget']}", []).append(r["outer_wall_s"] or 0.0)
+    summary = {"objective": a.objective, "optimum": opt, "success_tolerance": SUCCESS_TOL, "table": table,
+               "outer_wall_s_median": {k: float(np.median(v)) for k, v in walls.items()},
+               "total_wall_s": float(sum(sum(v) for v in walls.values()))}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    plot_curves(runs, opt, pathlib.Path(a.figure), a.objective)
+    for m, per in table.items():
+        for b, row in per.items():
+            print(f"{m:7s} {b:5d}: seeds {len(row['seeds']):2d}  fraction median {row['fraction_median']:.3f} "
+                  f"[{row['fraction_min']:.3f}, {row['fraction_max']:.3f}]  success {row['success_rate']:.2f}")
+
+
+if __name__ == "__main__":
+    main()
