@@ -27,9 +27,12 @@ import time
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
-from vbi_env.search.screen import (grid_params, pattern_refine, rescreen, screen_all, screen_grid,  # noqa: E402
-                                   single_histories, top_local_maxima, top_points, FINE_CANDIDATES)
+from _figures import save_figure  # noqa: E402
+
+from vbi_env.search.screen import (fine_landscape, grid_params, pattern_refine, screen_all,  # noqa: E402
+                                   grid_spacing, screen_grid, single_histories, top_local_maxima)
 from vbi_env.search.space import SearchSpace, evaluate_params, prepare_base  # noqa: E402
 
 OBJECTIVES = ("peak", "daf")
@@ -51,9 +54,7 @@ def coupled(base, space, X, objective):
 def certify_objective(base, space, screened, objective, n_candidates, n_refine, max_evals, log):
     grid = screened.grid
     t0 = time.perf_counter()
-    fine_idx = top_points(screened.objectives[objective], FINE_CANDIDATES)
-    fine = np.full(grid.shape, -np.inf)
-    fine[tuple(fine_idx.T)] = rescreen(base, space, screened, fine_idx, objective=objective)
+    fine = fine_landscape(base, space, screened, objective)
     cand = top_local_maxima(fine, n_candidates)
     X = np.stack([grid_params(space, base, grid, tuple(i)) for i in cand])
     f_cpl, infos = coupled(base, space, X, objective)
@@ -63,7 +64,7 @@ def certify_objective(base, space, screened, objective, n_candidates, n_refine, 
                   for x, s, c, i in zip(X, f_scr, f_cpl, infos)]
     log(f"{objective}: {len(cand)} candidates coupled, best {f_cpl.max():.5f} "
         f"(screen error median {np.median(np.abs(f_scr - f_cpl) / f_cpl):.4f}, max {np.max(np.abs(f_scr - f_cpl) / f_cpl):.4f})")
-    cells = np.array([_spacing(grid, space, base, j) for j in range(space.dim)])
+    cells = grid_spacing(grid, space, base)
     refinements = []
     evals = len(cand)
     for r in np.argsort(-f_cpl)[:n_refine]:
@@ -77,18 +78,16 @@ def certify_objective(base, space, screened, objective, n_candidates, n_refine, 
     hist = best["history"]
     last = [h["best"] for h in hist[-4:]] if len(hist) >= 4 else [best["start_objective"]] + [h["best"] for h in hist]
     change = (last[-1] - last[0]) / last[-1]
+    # how much of the grid could still hide a better crossing, if the screen underestimated it by as much as
+    # the worst underestimate seen on the coupled candidates
+    under = max(0.0, float(np.max((f_cpl - f_scr) / f_cpl)))
+    coarse = screened.objectives[objective]
+    unresolved = int(np.sum(coarse >= best["best_objective"] * (1.0 - under)))
     return {"objective": objective, "optimum": best["best_objective"], "params": dict(zip(space.keys, best["best"])),
+            "max_screen_underestimate": under, "grid_points_within_it": unresolved,
             "best_screened": float(np.max(fine)), "best_coupled_candidate": float(f_cpl.max()),
             "change_last_rounds": float(change), "certified": bool(change < TOLERANCE),
             "coupled_crossings": int(evals), "wall_s": time.perf_counter() - t0}, candidates, refinements
-
-
-def _spacing(grid, space, base, j):
-    from vbi_env.search.screen import space_axes
-
-    (v, what), = [k for k, i in space_axes(space, len(base.vehicles)).items() if i == j]
-    axis = grid.speeds_kmh[v] if what == "speed_kmh" else grid.entries_s[v]
-    return float(np.max(np.diff(axis)))
 
 
 def plot_landscape(screened, objective, optimum, path):
@@ -122,10 +121,7 @@ def plot_landscape(screened, objective, optimum, path):
     axes[0, 0].legend(loc="lower left", fontsize=8)
     fig.suptitle(f"screened {objective} landscape ({np.prod(g.shape):,} combinations); "
                  f"coupled optimum {optimum['optimum']:.4f}")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main(argv=None):

@@ -1,12 +1,12 @@
 """Open-loop search methods against the certified optimum (issue 11, item 3).
 
 Runs ``vbi search`` methods (random, lhs, cmaes, bo, screen) at budgets 50 /
-200 / 1000 crossings over seeds, each into ``logs/methods/<method>-b<budget>-s<seed>``
-(resumable: a finished run is replayed from its history).  random, cmaes
-and bo propose the same first n candidates whatever the budget (seeded,
-budget-independent), so their result at a budget n is read from the first
-n crossings of a longer run of the same seed; lhs and screen plan for their
-budget and get one run per budget.  Runs go in the order of the plan and stop
+200 / 1000 crossings over seeds.  random, cmaes and bo propose the same
+first n candidates whatever the budget (seeded, budget-independent), so
+they keep one folder per seed, ``logs/methods/<method>-s<seed>``: a larger
+budget resumes the shorter run (replayed from its history) and the result at
+a budget n is the best of the first n crossings; lhs and screen plan for
+their budget and get one run per budget, ``<method>-b<budget>-s<seed>``.  Runs go in the order of the plan and stop
 at ``--deadline-min`` (the summary covers what finished).
 
 Against the optimum ``opt`` of ``logs/certify/seed0/summary.json`` it
@@ -28,6 +28,9 @@ import time
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+
+from _figures import save_figure  # noqa: E402
 
 from vbi_env.search import run_search  # noqa: E402
 from vbi_env.search.compare import find_runs  # noqa: E402
@@ -36,15 +39,23 @@ BUDGETS = (50, 200, 1000)
 PREFIX_METHODS = ("random", "cmaes", "bo")      # budget-independent proposals: a prefix is a shorter run
 SUCCESS_TOL = 0.005
 
-#: (method, budget, seeds) in the order they run: every method at 50 and 200 first, then 1000.
+#: (method, budget, seeds) in the order they run.  The budget-independent methods keep one folder per
+#: seed, so a larger budget resumes (replays) the shorter run and continues it.
 PLAN = [
-    ("screen", 50, range(10)), ("lhs", 50, range(10)),
-    ("random", 200, range(5)), ("cmaes", 200, range(5)), ("bo", 200, range(5)),
-    ("screen", 200, range(5)), ("lhs", 200, range(5)),
-    ("random", 50, range(5, 10)), ("cmaes", 50, range(5, 10)), ("bo", 50, range(5, 10)),
-    ("screen", 1000, range(1)), ("cmaes", 1000, range(1)), ("random", 1000, range(1)), ("lhs", 1000, range(1)),
-    ("screen", 1000, range(1, 2)), ("cmaes", 1000, range(1, 2)), ("random", 1000, range(1, 2)),
+    ("screen", 50, range(5)),
+    ("random", 200, range(3)), ("cmaes", 200, range(3)), ("bo", 200, range(3)),
+    ("screen", 200, range(3)),
+    ("screen", 1000, range(1)), ("cmaes", 1000, range(1)), ("random", 1000, range(1)),
+    ("lhs", 50, range(5)), ("lhs", 200, range(3)),
+    ("random", 50, range(3, 5)), ("cmaes", 50, range(3, 5)), ("bo", 50, range(3, 5)),
+    ("screen", 50, range(5, 10)), ("random", 200, range(3, 5)), ("cmaes", 200, range(3, 5)),
+    ("screen", 200, range(3, 5)), ("lhs", 1000, range(1)), ("bo", 1000, range(1)),
 ]
+
+
+def run_folder(out: pathlib.Path, method: str, budget: int, seed: int) -> pathlib.Path:
+    """One folder per (method, seed) for :data:`PREFIX_METHODS`, else per (method, budget, seed)."""
+    return out / (f"{method}-s{seed}" if method in PREFIX_METHODS else f"{method}-b{budget}-s{seed}")
 
 
 def run_plan(scenario, objective, out: pathlib.Path, deadline_s: float, plan=PLAN) -> None:
@@ -54,12 +65,14 @@ def run_plan(scenario, objective, out: pathlib.Path, deadline_s: float, plan=PLA
             if time.perf_counter() - start > deadline_s:
                 print(f"deadline reached: skipping {method} b{budget} s{seed} and later runs", flush=True)
                 return
-            folder = out / f"{method}-b{budget}-s{seed}"
+            folder = run_folder(out, method, budget, seed)
             t0 = time.perf_counter()
             r = run_search(scenario, method=method, budget=budget, seed=seed, out_dir=folder, progress=False,
                            overrides={"search.objective": objective})
-            (folder / "run.json").write_text(json.dumps({"method": method, "budget": budget, "seed": seed,
-                                                         "outer_wall_s": time.perf_counter() - t0}))
+            meta = folder / "run.json"
+            prev = json.loads(meta.read_text())["outer_wall_s"] if meta.is_file() else 0.0
+            meta.write_text(json.dumps({"method": method, "budget": budget, "seed": seed,
+                                        "outer_wall_s": prev + time.perf_counter() - t0}))
             print(f"{method:7s} b{budget:5d} s{seed}: best {r['best_objective']:.5f} "
                   f"({r['crossings']} crossings, {time.perf_counter() - t0:.1f} s)", flush=True)
 
@@ -77,8 +90,10 @@ def results_table(runs: list, opt: float) -> dict:
     values: dict = {}
     for r in runs:
         m, b = r["method"], int(r["budget"])
+        if m not in PREFIX_METHODS and r.get("outer_wall_s") is None:
+            continue                                            # interrupted before its budget: no result
         for budget in BUDGETS:
-            usable = budget == b or (m in PREFIX_METHODS and budget < b and len(r["history"]) >= budget)
+            usable = (len(r["history"]) >= budget) if m in PREFIX_METHODS else budget == b
             if usable:
                 values.setdefault(m, {}).setdefault(budget, {})[r["seed"]] = best_at(r["history"], budget)
     table: dict = {}
@@ -107,7 +122,8 @@ def plot_curves(runs: list, opt: float, path: pathlib.Path, objective: str) -> N
     styles = {50: ":", 200: "--", 1000: "-"}
     groups: dict = {}
     for r in runs:
-        groups.setdefault((r["method"], int(r["budget"])), []).append(r)
+        b = len(r["history"]) if r["method"] in PREFIX_METHODS else int(r["budget"])
+        groups.setdefault((r["method"], min(BUDGETS, key=lambda x: abs(x - b))), []).append(r)
     for (m, b), rs in sorted(groups.items()):
         curves = []
         for r in rs:
@@ -134,10 +150,7 @@ def plot_curves(runs: list, opt: float, path: pathlib.Path, objective: str) -> N
     axes[0].set_ylim(lo, opt + 0.25 * (opt - lo) / 4)
     axes[0].legend(fontsize=7, ncol=2)
     fig.suptitle("open-loop search methods against the certified optimum (dotted: -0.5 %)")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main(argv=None):
@@ -154,6 +167,8 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     if not a.summarize_only:
         run_plan(a.scenario, a.objective, out, 60.0 * a.deadline_min)
+    if not pathlib.Path(a.truth).is_file():
+        raise SystemExit(f"no certified optimum yet ({a.truth}): run agents/certify_worst_case.py, then --summarize-only")
     runs = find_runs([out])
     for r in runs:
         meta = json.loads((pathlib.Path(r["path"]) / "run.json").read_text()) if (pathlib.Path(r["path"]) / "run.json").is_file() else {}

@@ -36,8 +36,8 @@ from ..simulation import assemble, simulate_batch
 from .space import SearchSpace, get_bridge, shared_bridges
 
 __all__ = ["ScreenGrid", "SingleHistories", "Extremes", "Screened", "screen_grid", "single_histories",
-           "combo_extremes", "objective_of", "screen_all", "top_local_maxima", "grid_params", "screen_search",
-           "pattern_refine", "space_axes"]
+           "combo_extremes", "objective_of", "screen_all", "fine_landscape", "top_local_maxima", "grid_params", "screen_search",
+           "pattern_refine", "space_axes", "grid_spacing"]
 
 _KEY = re.compile(r"^vehicles\.(\d+)\.(speed_kmh|entry_time)$")
 
@@ -365,6 +365,18 @@ def rescreen(base: Scenario, space: SearchSpace, screened: Screened, indices, ob
     return out
 
 
+def fine_landscape(base: Scenario, space: SearchSpace, screened: Screened, objective: str | None = None,
+                   n_points: int = FINE_CANDIDATES, n_peaks: int = 200) -> np.ndarray:
+    """The grid with the full-resolution screened objective at the ``n_points``
+    best coarse points and the ``n_peaks`` best coarse local maxima (so every
+    distinct basin keeps a representative), -inf elsewhere."""
+    coarse = screened.objectives[objective or space.objective]
+    idx = np.unique(np.concatenate([top_points(coarse, n_points), top_local_maxima(coarse, n_peaks)]), axis=0)
+    fine = np.full(coarse.shape, -np.inf)
+    fine[tuple(idx.T)] = rescreen(base, space, screened, idx, objective=objective)
+    return fine
+
+
 def top_local_maxima(values: np.ndarray, n: int) -> np.ndarray:
     """Indices (n', ndim) of the ``n`` best local maxima of ``values`` (a
     point no smaller than its 3^ndim neighbours), best first: distinct
@@ -458,9 +470,7 @@ def screen_search(rec, seed: int, n_offsets: int = DEFAULT_OFFSETS):
     grid = screen_grid(base, space, allocate_levels(space, base, n_singles), n_offsets, jitter)
     singles, results = single_histories(base, grid, rec.bridges)
     screened = screen_all(base, space, grid, singles)
-    fine_idx = top_points(screened.objective, FINE_CANDIDATES)
-    fine = np.full(grid.shape, -np.inf)
-    fine[tuple(fine_idx.T)] = rescreen(base, space, screened, fine_idx)
+    fine = fine_landscape(base, space, screened)
     cand = top_local_maxima(fine, min(50, rec.budget - len(results)))
     per_run = (time.perf_counter() - t0) / len(results)
     k = 0
@@ -474,7 +484,7 @@ def screen_search(rec, seed: int, n_offsets: int = DEFAULT_OFFSETS):
     rec.notes["screen"] = {"singles": len(results), "grid_shape": list(grid.shape), "screen_wall_s": screened.wall_s,
                            "verified": len(infos), "screen_rel_error": [-e for e in errors],
                            "screen_rel_error_median": float(np.median(np.abs(errors))) if errors else None}
-    cell = np.array([_cell(grid, space, base, j) for j in range(space.dim)])
+    cell = grid_spacing(grid, space, base)
 
     def evaluate(Xr):
         return [g["objective"] for g in rec(Xr)] if not rec.done else []
@@ -486,11 +496,13 @@ def screen_search(rec, seed: int, n_offsets: int = DEFAULT_OFFSETS):
                        np.maximum(cell / 64, base.dt_s), rec.remaining)
 
 
-def _cell(grid: ScreenGrid, space: SearchSpace, base: Scenario, j: int) -> float:
-    """Grid spacing of search parameter j."""
-    (v, what), = [k for k, i in space_axes(space, len(base.vehicles)).items() if i == j]
-    axis = grid.speeds_kmh[v] if what == "speed_kmh" else grid.entries_s[v]
-    return float(np.max(np.diff(axis))) if axis.size > 1 else float(space.high[j] - space.low[j])
+def grid_spacing(grid: ScreenGrid, space: SearchSpace, base: Scenario) -> np.ndarray:
+    """Grid spacing of every search parameter (km/h or s), (d,)."""
+    out = np.empty(space.dim)
+    for (v, what), j in space_axes(space, len(base.vehicles)).items():
+        axis = grid.speeds_kmh[v] if what == "speed_kmh" else grid.entries_s[v]
+        out[j] = np.max(np.diff(axis)) if axis.size > 1 else space.high[j] - space.low[j]
+    return out
 
 
 def single_params(space: SearchSpace, base: Scenario, v: int, speed_kmh: float) -> np.ndarray:
