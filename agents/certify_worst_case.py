@@ -83,11 +83,30 @@ def certify_objective(base, space, screened, objective, n_candidates, n_refine, 
     under = max(0.0, float(np.max((f_cpl - f_scr) / f_cpl)))
     coarse = screened.objectives[objective]
     unresolved = int(np.sum(coarse >= best["best_objective"] * (1.0 - under)))
-    return {"objective": objective, "optimum": best["best_objective"], "params": dict(zip(space.keys, best["best"])),
+    margin = verify_margin(base, space, grid, coarse, best["best_objective"] * (1.0 - under), X, objective)
+    evals += margin["coupled"]
+    log(f"{objective}: {unresolved} grid points within the worst underestimate ({100 * under:.2f} %), "
+        f"{margin['coupled']} of them > 2 cells from a coupled candidate run coupled: best {margin['best']:.5f}")
+    return {"margin_check": margin,"objective": objective, "optimum": best["best_objective"], "params": dict(zip(space.keys, best["best"])),
             "max_screen_underestimate": under, "grid_points_within_it": unresolved,
             "best_screened": float(np.max(fine)), "best_coupled_candidate": float(f_cpl.max()),
             "change_last_rounds": float(change), "certified": bool(change < TOLERANCE),
             "coupled_crossings": int(evals), "wall_s": time.perf_counter() - t0}, candidates, refinements
+
+
+def verify_margin(base, space, grid, coarse, threshold, X_done, objective, cells_away: float = 2.0) -> dict:
+    """Run coupled every grid point whose screened value reaches ``threshold``
+    and that lies more than ``cells_away`` grid cells (Chebyshev) from every
+    row of ``X_done`` (the coupled candidates); returns ``{coupled, best, params}``."""
+    idx = np.argwhere(coarse >= threshold)
+    pts = np.stack([grid_params(space, base, grid, tuple(i)) for i in idx]) if len(idx) else np.zeros((0, space.dim))
+    cell = grid_spacing(grid, space, base)
+    far = np.min(np.max(np.abs(pts[:, None, :] - X_done[None]) / cell, axis=2), axis=1) > cells_away \
+        if len(pts) else np.zeros(0, bool)
+    if not far.any():
+        return {"coupled": 0, "best": float("-inf"), "params": None}
+    f, _ = coupled(base, space, pts[far], objective)
+    return {"coupled": int(far.sum()), "best": float(f.max()), "params": pts[far][int(np.argmax(f))].tolist()}
 
 
 def plot_landscape(screened, objective, optimum, path):
