@@ -24,6 +24,7 @@ import json
 import pathlib
 import sys
 import time
+import warnings
 
 import numpy as np
 
@@ -132,10 +133,12 @@ def plot_curves(runs: list, opt: float, path: pathlib.Path, objective: str) -> N
             wall = np.array([h["wall_s"] for h in r["history"]], float)
             n = np.arange(1, best.size + 1)
             axes[0].plot(n, best, color=colors.get(m), ls=styles.get(b, "-"), lw=0.5, alpha=0.35)
-            axes[1].plot(wall, best, color=colors.get(m), ls=styles.get(b, "-"), lw=0.5, alpha=0.35)
+            axes[1].plot(wall, best, color=colors.get(m), ls=styles.get(b, "-"), lw=1.0, alpha=0.7)
             curves.append(best)
         k = min(c.size for c in curves)
-        med = np.nanmedian(np.stack([c[:k] for c in curves]), axis=0) if k else np.array([])
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)         # all-NaN before screen's first verification
+            med = np.nanmedian(np.stack([c[:k] for c in curves]), axis=0) if k else np.array([])
         axes[0].plot(np.arange(1, k + 1), med, color=colors.get(m), ls=styles.get(b, "-"), lw=2,
                      label=f"{m} b{b} ({len(rs)} seeds)")
     for ax in axes:
