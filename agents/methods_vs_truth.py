@@ -53,6 +53,13 @@ PLAN = [
     ("screen", 200, range(3, 5)), ("lhs", 1000, range(1)), ("bo", 1000, range(1)),
 ]
 
+#: More seeds, run with ``--extra`` once :data:`PLAN` is done (as the compute allows).
+EXTRA_PLAN = [
+    ("screen", 1000, range(1, 2)), ("cmaes", 1000, range(1, 2)), ("random", 1000, range(1, 2)),
+    ("bo", 200, range(3, 5)), ("lhs", 200, range(3, 5)),
+    ("screen", 1000, range(2, 3)), ("cmaes", 1000, range(2, 3)), ("random", 1000, range(2, 3)),
+]
+
 
 def run_folder(out: pathlib.Path, method: str, budget: int, seed: int) -> pathlib.Path:
     """One folder per (method, seed) for :data:`PREFIX_METHODS`, else per (method, budget, seed)."""
@@ -164,12 +171,13 @@ def main(argv=None):
     p.add_argument("--out", default="logs/methods")
     p.add_argument("--deadline-min", type=float, default=30.0, help="stop starting new runs after this many minutes")
     p.add_argument("--summarize-only", action="store_true")
+    p.add_argument("--extra", action="store_true", help="run EXTRA_PLAN (more seeds) instead of PLAN")
     p.add_argument("--figure", default="docs/methods_vs_truth.png")
     a = p.parse_args(argv)
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     if not a.summarize_only:
-        run_plan(a.scenario, a.objective, out, 60.0 * a.deadline_min)
+        run_plan(a.scenario, a.objective, out, 60.0 * a.deadline_min, EXTRA_PLAN if a.extra else PLAN)
     if not pathlib.Path(a.truth).is_file():
         raise SystemExit(f"no certified optimum yet ({a.truth}): run agents/certify_worst_case.py, then --summarize-only")
     runs = find_runs([out])
@@ -186,10 +194,23 @@ def main(argv=None):
                "total_wall_s": float(sum(sum(v) for v in walls.values()))}
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     plot_curves(runs, opt, pathlib.Path(a.figure), a.objective)
-    for m, per in table.items():
-        for b, row in per.items():
-            print(f"{m:7s} {b:5d}: seeds {len(row['seeds']):2d}  fraction median {row['fraction_median']:.3f} "
-                  f"[{row['fraction_min']:.3f}, {row['fraction_max']:.3f}]  success {row['success_rate']:.2f}")
+    print(markdown_table(table))
+
+
+def markdown_table(table: dict) -> str:
+    """The README table: one row per method, per budget ``seeds: fraction median [min, max], success``."""
+    lines = ["| method | " + " | ".join(f"budget {b}: seeds, excess reached median [min, max], success" for b in BUDGETS)
+             + " |", "| --- |" + " --- |" * len(BUDGETS)]
+    for m in ("random", "lhs", "cmaes", "bo", "screen"):
+        if m not in table:
+            continue
+        cells = []
+        for b in BUDGETS:
+            r = table[m].get(b)
+            cells.append("-" if r is None else f"{len(r['seeds'])}: {r['fraction_median']:.3f} "
+                         f"[{r['fraction_min']:.3f}, {r['fraction_max']:.3f}], {100 * r['success_rate']:.0f} %")
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
