@@ -24,7 +24,8 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-from vbi_env.search.screen import ScreenGrid, effect_selection, rescreen, screen_grid, single_histories, Screened  # noqa: E402
+from vbi_env.search.screen import (ScreenGrid, Screened, grid_params, rescreen, screen_grid,  # noqa: E402
+                                   single_histories)
 from vbi_env.search.space import SearchSpace, evaluate_params, prepare_base  # noqa: E402
 
 SCENARIO = "scenarios/asvej_beam_scania_goldhofer.toml"
@@ -38,9 +39,9 @@ CASES = {
 }
 
 
-def random_combinations(base, space: SearchSpace, grid: ScreenGrid, n: int, rng) -> np.ndarray:
-    """Grid indices (n, ndim): random speed levels, random entry indices on a
-    fine offset axis (the grid's entry axis)."""
+def random_combinations(grid: ScreenGrid, n: int, rng) -> np.ndarray:
+    """Grid indices (n, ndim), uniform: random speed levels and random entry
+    times on the grid's (fine) entry axes."""
     return np.stack([rng.integers(0, size, n) for size in grid.shape], axis=1)
 
 
@@ -50,9 +51,7 @@ def study_case(name: str, overrides: dict, n: int, levels, seed: int, out: pathl
     space = SearchSpace.from_scenario(base)
     grid = screen_grid(base, space, levels, n_offsets=4001)      # 1 ms entry resolution over -2..2 s
     singles, single_results = single_histories(base, grid)
-    idx = random_combinations(base, space, grid, n, np.random.default_rng(seed))
-    from vbi_env.search.screen import grid_params
-
+    idx = random_combinations(grid, n, np.random.default_rng(seed))
     X = np.stack([grid_params(space, base, grid, tuple(i)) for i in idx])
     screened = Screened({}, grid, singles, 0.0)
     rows = []
