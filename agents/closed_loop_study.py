@@ -3,7 +3,8 @@
     python agents/closed_loop_study.py run --algo ppo --seed 0 --steps 100000 --max-wall-s 400
     python agents/closed_loop_study.py run --algo random --seed 0 --steps 100000
     python agents/closed_loop_study.py summary logs/closed_loop
-    python agents/closed_loop_study.py plot logs/closed_loop/ppo-0/best_episode.toml docs/closed_loop_best.png
+    python agents/closed_loop_study.py plot logs/closed_loop/ppo-optimum-0/best_episode.toml docs/closed_loop_best.png
+    python agents/closed_loop_study.py ablate logs/closed_loop/ppo-optimum-0/best_episode.toml
 
 ``run`` trains PPO / SAC (stable-baselines3, 1 torch thread) or drives uniform
 random actions on the native batched ``vbi_env/Crossing-v0`` (``--n-envs``
@@ -33,6 +34,7 @@ import numpy as np
 SCENARIO = "scenarios/asvej_beam_scania_goldhofer.toml"
 OPEN_LOOP_PEAK = 1.04205             # certified constant-speed optimum (objective peak)
 OPTIMUM_SPEEDS_KMH = (90.0, 62.0)    # Scania, Goldhofer at that optimum
+AT_CROSSINGS = (32, 100, 300, 700)   # crossings at which the summary compares the best
 FIELDS = ("episode", "env_steps", "wall_s", "objective", "daf", "truncated", "diverged",
           "entry_offset_s", "min_speed_kmh_0", "max_speed_kmh_0", "min_speed_kmh_1", "max_speed_kmh_1")
 
@@ -189,6 +191,12 @@ def valid_objective(ep: dict) -> np.ndarray:
     return np.where((ep["truncated"] == 0) & (ep["diverged"] == 0), ep["objective"], 0.0)
 
 
+def first_above(objective: np.ndarray, level: float):
+    """1-based index of the first crossing whose objective exceeds ``level`` (``-``: none)."""
+    above = np.flatnonzero(objective > level)
+    return int(above[0]) + 1 if above.size else "-"
+
+
 def summary(a) -> None:
     """Table of every run and the learning-curve figure."""
     import matplotlib
@@ -197,7 +205,7 @@ def summary(a) -> None:
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     print(f"{'run':28s} {'episodes':>8s} {'steps':>7s} {'wall_s':>7s} {'best':>8s} {'mean':>7s} "
-          f"{'mean_last10%':>12s} {'best/OL-1':>9s} {'trunc':>5s}")
+          f"{'mean_last10%':>12s} {'best/OL-1':>9s} {'trunc':>5s} {'>OL_at':>6s} " + " ".join(f"best@{n:<4d}" for n in AT_CROSSINGS))
     for path in sorted(pathlib.Path(a.logdir).glob("*/episodes.csv")):
         ep = read_episodes(path)
         if ep["objective"].size == 0:
@@ -208,7 +216,8 @@ def summary(a) -> None:
         name = path.parent.name
         print(f"{name:28s} {obj.size:8d} {int(ep['env_steps'][-1]):7d} {ep['wall_s'][-1]:7.0f} {best[-1]:8.5f} "
               f"{obj.mean():7.4f} {tail.mean():12.4f} {best[-1] / OPEN_LOOP_PEAK - 1:+9.2%} "
-              f"{int(ep['truncated'].sum()):5d}")
+              f"{int(ep['truncated'].sum()):5d} {first_above(obj, OPEN_LOOP_PEAK):>6} "
+              + " ".join(f"{best[n - 1]:9.5f}" if n <= obj.size else f"{'-':>9s}" for n in AT_CROSSINGS))
         style = dict(label=name, lw=1.2)
         axes[0].plot(ep["env_steps"], best, **style)
         axes[1].plot(ep["wall_s"], best, **style)
@@ -260,6 +269,7 @@ def plot_episode(a) -> None:
     for (label, res), ls in zip(runs.items(), ("-", "--")):
         print(f"{label}: peak {res.peak:.5f}, daf {res.daf_max:.5f}")
         t, speeds, accels = vehicle_kinematics(res)
+        t = t - float(res.scenario.raw["vehicles"][0].get("entry_time", 0.0))   # 0: the Scania's entry
         for name, v, acc in zip(("Scania", "Goldhofer"), speeds, accels):
             axes[0].plot(t, v, ls=ls, label=f"{name}, {label}")
             axes[1].plot(t, acc, ls=ls, label=f"{name}, {label}")
@@ -271,7 +281,7 @@ def plot_episode(a) -> None:
     axes[1].set_ylabel("acceleration (m/s²)")
     axes[1].set_ylim(-7, 2)
     axes[2].set_ylabel("dynamic effect / reference static")
-    axes[2].set_xlabel("time (s)")
+    axes[2].set_xlabel("time after the Scania's entry (s)")
     axes[0].set_title(f"{pathlib.Path(a.episode).parent.name}: peak {runs['closed-loop episode'].peak:.5f} "
                       f"vs constant speed {runs['constant-speed optimum'].peak:.5f}")
     for ax in axes:
@@ -280,6 +290,33 @@ def plot_episode(a) -> None:
     fig.tight_layout()
     fig.savefig(a.figure, dpi=110)
     print(f"wrote {a.figure}")
+
+
+def thinned_overrides(sc, every: int | None, n_vehicles: int = 2) -> dict:
+    """The episode's speed profiles keeping every ``every``-th knot and the last
+    (``None``: first and last only, one linear-in-travel deceleration): the
+    brake/throttle switching between kept knots is averaged out; entry times
+    unchanged (they are the times at travel 0)."""
+    ov = {}
+    for i in range(n_vehicles):
+        pts = [list(p) for p in sc.raw["vehicles"][i]["speed_profile"]]
+        kept = [pts[0]] if every is None else pts[:-1:every]
+        ov[f"vehicles.{i}.speed_profile"] = kept + [pts[-1]]
+    return ov
+
+
+def ablate(a) -> None:
+    """Replay a saved episode as driven and with smoothed speed profiles (peak objective)."""
+    from vbi_env.scenario import load_scenario, with_overrides
+    from vbi_env.simulation import simulate
+
+    sc = load_scenario(a.episode)
+    cases = {"as driven": sc}
+    cases.update({f"every {k}th knot ({k * 0.1:.1f} s)": with_overrides(sc, thinned_overrides(sc, k)) for k in (3, 8)})
+    cases["first and last knot only"] = with_overrides(sc, thinned_overrides(sc, None))
+    for label, case in cases.items():
+        r = simulate(case, record_history=False)
+        print(f"{label:28s} peak {r.peak:.5f}  daf {r.daf_max:.5f}")
 
 
 def main(argv=None):
@@ -301,8 +338,10 @@ def main(argv=None):
     e.add_argument("figure", nargs="?", default="docs/closed_loop_best.png")
     e.add_argument("--optimum-offset-s", type=float, default=-0.15,
                    help="Goldhofer entry time of the constant-speed optimum (s)")
+    b = sub.add_parser("ablate")
+    b.add_argument("episode")
     a = p.parse_args(argv)
-    {"run": run, "summary": summary, "plot": plot_episode}[a.cmd](a)
+    {"run": run, "summary": summary, "plot": plot_episode, "ablate": ablate}[a.cmd](a)
 
 
 if __name__ == "__main__":
