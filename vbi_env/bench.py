@@ -177,7 +177,9 @@ def _reference(system, fast_daf, single_s, rtol: float, reference_steps, quiet: 
         st, dy = signed_extremes(m_fast.dyn_max, m_fast.dyn_min, m_fast.st_max, m_fast.st_min)
         fast_daf = daf(st, dy)[0]
     t0 = time.perf_counter()
-    mon = integrate_reference(ref_system, 0, rtol=rtol, atol=rtol * 1e-3)
+    # at the fast path's residual rank: the full rank (252 on the plate) costs 10x more per
+    # evaluation; tests/test_solver.py and vbi validate check the truncation against full rank
+    mon = integrate_reference(ref_system, 0, rtol=rtol, atol=rtol * 1e-3, full_rank=False)
     ref_s = time.perf_counter() - t0
     st, dy = signed_extremes(mon.dyn_max, mon.dyn_min, mon.st_max, mon.st_min)
     ref_daf = daf(st, dy)[0]

@@ -229,9 +229,9 @@ def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lane
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, b0, wk, lanes):
-    """Integrate members ``b0 .. b0 + W - 1`` (W = the block width of ``wk``;
-    members past the batch are padding)."""
+def _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, b0, wk, lanes, order):
+    """Integrate members ``order[b0 .. b0 + W - 1]`` (W = the block width of
+    ``wk``; positions past the batch are padding)."""
     B, n = y.shape
     W = wk.k1.shape[1]
     members = np.empty(W, dtype=np.int64)
@@ -242,7 +242,7 @@ def _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
     t1 = np.empty(W)
     yb = np.empty((n, W))
     for l in range(W):
-        b = min(b0 + l, B - 1)
+        b = order[min(b0 + l, B - 1)]
         members[l] = b
         real = b0 + l < B
         live[l] = real and mon.diverged_at[b] != mon.diverged_at[b]     # NaN: healthy
@@ -298,7 +298,7 @@ def _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
 
 @nb.njit(parallel=True, cache=True, error_model="numpy")
 def _advance(y, t, n_steps, steps_left, dt, vehicle, bridge, effect, options, K, mon, hist, record, observe_end,
-             lanes, width):
+             lanes, width, order):
     # the table groups come in flat: numba's parallel loop cannot take a
     # tuple of tuples of arrays as an argument, so the body regroups them
     B, n = y.shape
@@ -307,7 +307,7 @@ def _advance(y, t, n_steps, steps_left, dt, vehicle, bridge, effect, options, K,
     for k in nb.prange(n_blocks):
         S = Tables(vehicle, bridge, effect, options)
         wk = _block_work(S, n, ne, width)
-        _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, k * width, wk, lanes)
+        _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, k * width, wk, lanes, order)
 
 
 def block_width(batch: int, threads: int) -> int:
@@ -345,9 +345,11 @@ def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.n
         record = True
     S = system.tables
     width = block_width(y.shape[0], nb.get_num_threads())
+    # members of similar length share a block, so few lanes idle while the longest finishes
+    order = np.argsort(np.minimum(steps_left, int(n_steps)), kind="stable").astype(np.int64)
     _advance(y, t, int(n_steps), steps_left, float(system.dt_s), S.vehicle, S.bridge, S.effect, S.options,
              system.kin, monitor.arrays(), history.arrays(), record, observe_end,
-             lanes_of(1 if width == 1 else 2), width)
+             lanes_of(1 if width == 1 else 2), width, order)
 
 
 def travel(system, t_s: np.ndarray):

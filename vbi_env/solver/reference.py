@@ -65,11 +65,16 @@ def _observe_samples(ts, ys, member, S, K, dmax, dmin, smax, smin, fext, lift):
 
 
 def integrate_reference(system, member: int = 0, rtol: float = 1e-9, atol: float = 1e-12,
-                        method: str = "DOP853", n_iter: int = 30) -> Monitor:
+                        method: str = "DOP853", n_iter: int = 30, full_rank: bool = True) -> Monitor:
     """Integrate one member of ``system`` adaptively; returns its Monitor
     (batch size 1) with extremes sampled on the fixed-step time grid
-    (``reference_nfev`` holds the number of right-hand-side evaluations)."""
-    S = system.exact_residual_tables()
+    (``reference_nfev`` holds the number of right-hand-side evaluations).
+
+    ``full_rank``: the residual flexibility at full rank (exact; its cost
+    grows with the rank: 63 modes on the two-span beam, 252 on the plate with
+    four wheel lines); False keeps the fast path's truncation, so the
+    comparison measures the time integration and the per-step loop only."""
+    S = system.exact_residual_tables() if full_rank else system.tables
     S = S._replace(options=S.options._replace(n_iter=int(n_iter)))
     K = system.kin
     b = int(member)
