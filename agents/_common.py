@@ -45,7 +45,16 @@ def parser(doc: str, steps: int, checkpoint_every: int) -> argparse.ArgumentPars
     p.add_argument("--checkpoint-every", type=int, default=checkpoint_every)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="scenario override, as vbi run --set (e.g. road.approach_length=3)")
+    p.add_argument("--n-envs", type=int, default=8)
     return p
+
+
+def setup(doc: str, algo: str, steps: int, checkpoint_every: int, argv=None):
+    """Parse the shared command line and build the run folder and the env:
+    ``(args, out_dir, env)``."""
+    a = parser(doc, steps=steps, checkpoint_every=checkpoint_every).parse_args(argv)
+    out = run_dir(a.logdir, algo, a.env, a.seed)
+    return a, out, make_env(a.env, a.scenario, a.n_envs, out, overrides(a.set))
 
 
 def overrides(pairs) -> dict:

@@ -12,18 +12,14 @@ Writes ``logs/ppo-<env>-<seed>/``: ``progress.csv`` (SB3 CSV logger),
 """
 from __future__ import annotations
 
-from _common import make_env, overrides, parser, run_dir, train
+from _common import setup, train
 
 
 def main(argv=None):
-    p = parser(__doc__, steps=2000, checkpoint_every=1000)
-    p.add_argument("--n-envs", type=int, default=8)
-    a = p.parse_args(argv)
+    a, out, env = setup(__doc__, "ppo", steps=2000, checkpoint_every=1000, argv=argv)
 
     from stable_baselines3 import PPO
 
-    out = run_dir(a.logdir, "ppo", a.env, a.seed)
-    env = make_env(a.env, a.scenario, a.n_envs, out, overrides(a.set))
     kw = dict(gamma=0.0, gae_lambda=1.0, n_steps=16) if a.env == "search" else dict(gamma=1.0, n_steps=min(256, max(a.steps // a.n_envs, 8)))
     model = PPO("MlpPolicy", env, seed=a.seed, verbose=0, device="cpu", batch_size=64, **kw)
     train(model, out, a.steps, a.checkpoint_every)
