@@ -209,16 +209,14 @@ def static_envelope(system: CoupledSystem, member: int = 0, n_positions: int = 8
 def front_axle_x(system: CoupledSystem, member: int, t_s: np.ndarray) -> np.ndarray:
     """Front-axle positions x (m, bridge frame) of every vehicle of ``member``
     at times ``t_s`` (T,): shape (T, nv)."""
-    from .coupling.system import travel_state
+    from .coupling.kernels import vehicle_travel
 
     K = system.kin
-    t_s = np.atleast_1d(np.asarray(t_s, float))
-    out = np.empty((t_s.size, K.direction.shape[1]))
-    for k, t in enumerate(t_s):
-        times = np.full(system.batch_size, t)
-        s, _, _ = travel_state(K, times)
-        out[k] = K.x_entry[member] + K.direction[member] * s[member]
-    return out
+    t_s = np.ascontiguousarray(np.atleast_1d(np.asarray(t_s, float)))
+    nv = K.direction.shape[1]
+    s, v, a = np.empty((nv, t_s.size)), np.empty((nv, t_s.size)), np.empty((nv, t_s.size))
+    vehicle_travel(t_s, np.full(t_s.size, member, dtype=np.int64), K, s, v, a)
+    return K.x_entry[member] + K.direction[member] * s.T
 
 
 def side_results(system: CoupledSystem, monitor: Monitor, member: int, hi: np.ndarray, lo: np.ndarray) -> list:

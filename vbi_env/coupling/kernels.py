@@ -193,9 +193,10 @@ make_stage_work_jit = nb.njit(cache=True)(make_stage_work)
 
 # ------------------------------------------------------------- time part
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
-def _cell(x, dx, n):
-    """Cell index and fraction of ``x`` on the grid ``k dx``, k = 0..n-1 (clamped)."""
-    g = min(max(x / dx, 0.0), n - 1.0)
+def _cell(x, inv_dx, n):
+    """Cell index and fraction of ``x`` on the grid ``k dx``, k = 0..n-1
+    (clamped), given ``inv_dx = 1 / dx``."""
+    g = min(max(x * inv_dx, 0.0), n - 1.0)
     i = min(int(g), n - 2)
     return i, g - i
 
@@ -269,10 +270,7 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
             xdot[w, l] = d * v_v[veh, l]
             on_[w, l] = 1.0 if (x >= 0.0 and x <= L) else 0.0
             line[l] = wheel_line[b, w]
-            g = min(max(x * inv_dx, 0.0), nx - 1.0)
-            i = min(int(g), nx - 2)
-            cell[w, l] = i
-            frac[w, l] = g - i
+            cell[w, l], frac[w, l] = _cell(x, inv_dx, nx)
         for j in range(nm):
             for l in range(W):
                 i = cell[w, l]
@@ -286,9 +284,7 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
             on_somewhere = on_somewhere or on_[w, l] != 0.0
         if nr > 0 and with_residual and on_somewhere:       # off the deck everywhere: psi unused
             for l in range(W):
-                g = min(max(x_m[w, l] * inv_dr, 0.0), npsi - 1.0)
-                i = min(int(g), npsi - 2)
-                f = g - i
+                i, f = _cell(x_m[w, l], inv_dr, npsi)
                 on = on_[w, l]
                 ln = line[l]
                 for m in range(nr):
@@ -296,9 +292,7 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
         for l in range(W):
             b = members[l]
             tr = wheel_track[b, w]
-            g = min(max((x_m[w, l] - road_x0[b]) * inv_road, 0.0), n_road - 1.0)
-            i = min(int(g), n_road - 2)
-            f = g - i
+            i, f = _cell(x_m[w, l] - road_x0[b], inv_road, n_road)
             road_m[w, l] = (1.0 - f) * road_r[b, tr, i] + f * road_r[b, tr, i + 1]
             road_rate[w, l] = xdot[w, l] * ((1.0 - f) * road_rp[b, tr, i] + f * road_rp[b, tr, i + 1])
 

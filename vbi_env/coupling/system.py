@@ -670,12 +670,6 @@ def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: 
                          list(effects), V["dof_slices"], V["wheel_slices"], wheel_names, modes)
 
 
-def travel_at(kin: Kinematics, t_s: np.ndarray):
-    """Front-axle travel (m) and speed (m/s) of every vehicle at times ``t_s`` (B,)."""
-    s, v, _ = travel_state(kin, t_s)
-    return s, v
-
-
 def travel_state(kin: Kinematics, t_s: np.ndarray):
     """Front-axle travel (m), speed (m/s) and acceleration (m/s^2), each (B, nv),
     of every vehicle at times ``t_s`` (B,)."""

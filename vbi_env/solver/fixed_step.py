@@ -24,7 +24,7 @@ import numpy as np
 
 from ..coupling.system import Tables
 from ..coupling.kernels import (LANES, effect_values, lanes_of, make_stage_work_jit, make_time_part_jit, rhs,
-                                time_part, vehicle_travel)
+                                time_part)
 
 #: |state| above this (m, rad, m/s, modal units) is a blown-up run.
 DIVERGENCE_LIMIT = 1e3
@@ -351,13 +351,3 @@ def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.n
              system.kin, monitor.arrays(), history.arrays(), record, observe_end,
              lanes_of(1 if width == 1 else 2), width, order)
 
-
-def travel(system, t_s: np.ndarray):
-    """Front-axle travel (m), speed (m/s) and acceleration (m/s^2) of every
-    vehicle of every member at times ``t_s`` (B,): three arrays (B, nv)."""
-    B = system.batch_size
-    nv = system.tables.vehicle.n_vehicles
-    t_s = np.broadcast_to(np.asarray(t_s, float), (B,))
-    out = np.empty((3, nv, B))
-    vehicle_travel(np.ascontiguousarray(t_s), np.arange(B, dtype=np.int64), system.kin, out[0], out[1], out[2])
-    return out[0].T.copy(), out[1].T.copy(), out[2].T.copy()
