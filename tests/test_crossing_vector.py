@@ -15,6 +15,7 @@ import pytest
 import vbi_env
 from vbi_env.envs.crossing import CrossingEnv
 from vbi_env.envs.crossing_vector import CrossingVectorEnv, SB3CrossingVecEnv
+from vbi_env.scenario import with_overrides
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "asvej_beam_scania_goldhofer.toml"
@@ -118,6 +119,24 @@ def test_episode_replays_from_toml(sc, tmp_path):
                          text=True, cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["objective"] == pytest.approx(info["objective"], rel=1e-9)
+
+
+def test_episodes_at_the_speed_limits_replay(sc):
+    """Members that start at their types' speed limits and get random commands
+    (the limit clips the slope to ~1e-15 1/s) replay open loop within 1e-9."""
+    probe = gym.make_vec("vbi_env/Crossing-v0", num_envs=1, vectorization_mode="vector_entry_point", scenario=sc)
+    limits_kmh = probe.unwrapped.episodes.v_max * 3.6
+    at_limit = with_overrides(sc, {f"vehicles.{i}.speed_kmh": float(v) for i, v in enumerate(limits_kmh)})
+    venv = SB3CrossingVecEnv(at_limit, num_envs=8, control_interval=0.1, max_entry_delay_s=1.0)
+    venv.reset()
+    rng = np.random.default_rng(4)
+    finished = []
+    while len(finished) < 8:
+        _, _, dones, infos = venv.step(rng.uniform(-1, 1, (8, venv.action_space.shape[0])).astype(np.float32))
+        finished += [infos[k] for k in np.flatnonzero(dones) if not infos[k]["diverged"]]
+    replays = vbi_env.simulate_batch([with_overrides(at_limit, i["episode_overrides"]) for i in finished])
+    for info, r in zip(finished, replays):
+        assert r.objective == pytest.approx(info["objective"], rel=1e-9)
 
 
 def test_sb3_adapter_autoresets(sc):

@@ -87,6 +87,21 @@ def test_speed_linear_in_travel_segments_follow_the_closed_form(beam):
     assert v2[0, 0] == pytest.approx(v[-1] + 3.0, rel=1e-13) and a2[0, 0] == 1.5
 
 
+def test_vanishing_travel_slope_is_constant_speed(beam):
+    """At a speed limit the env's commanded slope is clipped to ~1e-15 1/s;
+    the travel must then be the constant-speed line s0 + v0 t (``exp(g t) - 1``
+    would be pure round-off there and stop the vehicle, then make it jump)."""
+    system = assemble([beam])
+    K = system.kin
+    K.seg_g[0, :, 0] = (2.220446049250313e-15, -3.3e-16)
+    tau = np.linspace(0.0, 0.1, 11)
+    rows = [travel_state(K, np.array([K.seg_t[0, 0, 0] + tt])) for tt in tau]
+    s = np.array([r[0][0] for r in rows])
+    v = np.array([r[1][0] for r in rows])
+    np.testing.assert_allclose(s, K.seg_s[0, :, 0] + K.seg_v[0, :, 0] * tau[:, None], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v, np.broadcast_to(K.seg_v[0, :, 0], v.shape), rtol=1e-13)
+
+
 def test_residual_solved_once_per_step_agrees_with_the_reference(beam):
     """The fast path (low-rank residual, loop solved at each step's first stage)
     against solve_ivp with the full-rank residual iterated to convergence at

@@ -209,7 +209,9 @@ def vehicle_travel(t, members, K, s_out, v_out, a_out):
     Each vehicle's travel is a chain of segments starting at ``seg_t``: a
     constant acceleration ``a`` (``s = s_k + v_k tau + a tau^2 / 2``) or,
     where ``seg_g != 0``, a speed linear in the travel (``dv/ds = g``:
-    ``v = v_k e^{g tau}``, ``s = s_k + v_k (e^{g tau} - 1) / g``).
+    ``v = v_k e^{g tau}``, ``s = s_k + v_k (e^{g tau} - 1) / g``, with
+    ``expm1``: near the speed limits the env's slopes are ~1e-15 1/s, where
+    ``exp(g tau) - 1`` is pure round-off).
     """
     nv = s_out.shape[0]
     n_seg, seg_t, seg_s, seg_v, seg_a, seg_g = K.n_seg, K.seg_t, K.seg_s, K.seg_v, K.seg_a, K.seg_g
@@ -224,10 +226,10 @@ def vehicle_travel(t, members, K, s_out, v_out, a_out):
             g = seg_g[b, v, k]
             v0 = seg_v[b, v, k]
             if g != 0.0:
-                e = math.exp(g * tau)
-                s_out[v, l] = seg_s[b, v, k] + v0 * (e - 1.0) / g
-                v_out[v, l] = v0 * e
-                a_out[v, l] = g * v0 * e
+                em1 = math.expm1(g * tau)
+                s_out[v, l] = seg_s[b, v, k] + v0 * em1 / g
+                v_out[v, l] = v0 * (1.0 + em1)
+                a_out[v, l] = g * v0 * (1.0 + em1)
             else:
                 a = seg_a[b, v, k]
                 s_out[v, l] = seg_s[b, v, k] + v0 * tau + 0.5 * a * tau * tau

@@ -78,9 +78,10 @@ def profile_segments(points, entry_time_s: float) -> Segments:
     x, v = _arrays(points)
     t = entry_time_s + time_at_travel(points, x)
     g_piece = np.concatenate([piece_slopes(points), [0.0]])        # the piece starting at each knot
-    e = np.exp(-g_piece * KNOT_LEAD_S)
+    em1 = np.expm1(-g_piece * KNOT_LEAD_S)
+    e = 1.0 + em1
     safe = np.where(g_piece == 0.0, 1.0, g_piece)
-    s_lead = x + np.where(g_piece == 0.0, -v * KNOT_LEAD_S, v * (e - 1.0) / safe)
+    s_lead = x + np.where(g_piece == 0.0, -v * KNOT_LEAD_S, v * em1 / safe)
     n = len(x) + 1
     return Segments(t_s=np.concatenate([t[:1], t - KNOT_LEAD_S]), s_m=np.concatenate([x[:1], s_lead]),
                     v_mps=np.concatenate([v[:1], v * e]), a_mps2=np.zeros(n),
