@@ -1,11 +1,14 @@
 """Open-loop search methods against the certified optimum (issue 11, item 3).
 
-Runs ``vbi search`` methods (random, lhs, cmaes, bo, screen) at budgets 50 /
-200 / 1000 crossings over seeds.  random, cmaes and bo propose the same
-first n candidates whatever the budget (seeded, budget-independent), so
-they keep one folder per seed, ``logs/methods/<method>-s<seed>``: a larger
-budget resumes the shorter run (replayed from its history) and the result at
-a budget n is the best of the first n crossings; lhs and screen plan for
+Runs ``vbi search`` methods (random, lhs, cmaes, bo, ppo, sac, screen) at
+budgets 50 / 200 / 1000 crossings over seeds.  random, cmaes and bo propose
+the same first n candidates whatever the budget (seeded, budget-independent),
+and so do ppo and sac from the budget where their settings stop depending on
+it (:data:`PREFIX_FROM`: PPO's 8 members x 16 rollout steps from 128, SAC's 20
+random starts from 80), so those runs keep one folder per seed,
+``logs/methods/<method>-s<seed>``: a larger budget resumes the shorter run
+(replayed from its history) and the result at a budget n is the best of the
+first n crossings; lhs, screen and the smaller ppo / sac budgets plan for
 their budget and get one run per budget, ``<method>-b<budget>-s<seed>``.  Runs go in the order of the plan and stop
 at ``--deadline-min`` (the summary covers what finished).
 
@@ -37,7 +40,10 @@ from vbi_env.search import run_search  # noqa: E402
 from vbi_env.search.compare import find_runs  # noqa: E402
 
 BUDGETS = (50, 200, 1000)
-PREFIX_METHODS = ("random", "cmaes", "bo")      # budget-independent proposals: a prefix is a shorter run
+#: Budget from which a method's proposals no longer depend on the budget (a prefix of a longer run
+#: is then a shorter run); methods not listed plan for their budget.
+PREFIX_FROM = {"random": 0, "cmaes": 0, "bo": 0, "ppo": 128, "sac": 80}
+METHODS = ("random", "lhs", "cmaes", "bo", "ppo", "sac", "screen")
 SUCCESS_TOL = 0.005
 
 #: (method, budget, seeds) in the order they run.  The budget-independent methods keep one folder per
@@ -60,10 +66,24 @@ EXTRA_PLAN = [
     ("screen", 1000, range(2, 3)), ("cmaes", 1000, range(2, 3)), ("random", 1000, range(2, 3)),
 ]
 
+#: The RL drivers and the seeds 5-9 of every method (``--extra2``), most wanted first.
+EXTRA2_PLAN = [
+    ("ppo", 50, range(5)), ("ppo", 200, range(5)), ("sac", 50, range(5)), ("sac", 200, range(5)),
+    ("ppo", 1000, range(2)), ("sac", 1000, range(2)),
+    ("random", 200, range(5, 10)), ("cmaes", 200, range(5, 10)), ("bo", 200, range(5, 10)),
+    ("lhs", 50, range(5, 10)), ("lhs", 200, range(5, 10)), ("screen", 200, range(5, 10)),
+    ("ppo", 50, range(5, 10)), ("ppo", 200, range(5, 10)), ("sac", 50, range(5, 10)), ("sac", 200, range(5, 10)),
+]
+
+
+def is_prefix_run(method: str, budget: int) -> bool:
+    """Whether a run of ``method`` at ``budget`` shares its first crossings with longer runs."""
+    return method in PREFIX_FROM and budget >= PREFIX_FROM[method]
+
 
 def run_folder(out: pathlib.Path, method: str, budget: int, seed: int) -> pathlib.Path:
-    """One folder per (method, seed) for :data:`PREFIX_METHODS`, else per (method, budget, seed)."""
-    return out / (f"{method}-s{seed}" if method in PREFIX_METHODS else f"{method}-b{budget}-s{seed}")
+    """One folder per (method, seed) for prefix runs (:func:`is_prefix_run`), else per (method, budget, seed)."""
+    return out / (f"{method}-s{seed}" if is_prefix_run(method, budget) else f"{method}-b{budget}-s{seed}")
 
 
 def run_plan(scenario, objective, out: pathlib.Path, deadline_s: float, plan=PLAN) -> None:
@@ -93,15 +113,16 @@ def best_at(history: list, n: int) -> float:
 
 def results_table(runs: list, opt: float) -> dict:
     """``{method: {budget: {seeds, fraction_median, fraction_min, fraction_max,
-    success_rate, best_median}}}`` (prefixes of longer runs for
-    :data:`PREFIX_METHODS`; one value per (method, seed, budget))."""
+    success_rate, best_median}}}`` (prefixes of longer runs where
+    :func:`is_prefix_run`; one value per (method, seed, budget))."""
     values: dict = {}
     for r in runs:
         m, b = r["method"], int(r["budget"])
-        if m not in PREFIX_METHODS and r.get("outer_wall_s") is None:
+        prefix = is_prefix_run(m, b)
+        if not prefix and r.get("outer_wall_s") is None:
             continue                                            # interrupted before its budget: no result
         for budget in BUDGETS:
-            usable = (len(r["history"]) >= budget) if m in PREFIX_METHODS else budget == b
+            usable = (len(r["history"]) >= budget and is_prefix_run(m, budget)) if prefix else budget == b
             if usable:
                 values.setdefault(m, {}).setdefault(budget, {})[r["seed"]] = best_at(r["history"], budget)
     table: dict = {}
@@ -126,11 +147,11 @@ def plot_curves(runs: list, opt: float, path: pathlib.Path, objective: str) -> N
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(13, 5), sharey=True)
-    colors = dict(zip(("random", "lhs", "cmaes", "bo", "screen"), plt.rcParams["axes.prop_cycle"].by_key()["color"]))
+    colors = dict(zip(METHODS, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
     styles = {50: ":", 200: "--", 1000: "-"}
     groups: dict = {}
     for r in runs:
-        b = len(r["history"]) if r["method"] in PREFIX_METHODS else int(r["budget"])
+        b = len(r["history"]) if is_prefix_run(r["method"], int(r["budget"])) else int(r["budget"])
         groups.setdefault((r["method"], min(BUDGETS, key=lambda x: abs(x - b))), []).append(r)
     for (m, b), rs in sorted(groups.items()):
         curves = []
@@ -172,12 +193,14 @@ def main(argv=None):
     p.add_argument("--deadline-min", type=float, default=30.0, help="stop starting new runs after this many minutes")
     p.add_argument("--summarize-only", action="store_true")
     p.add_argument("--extra", action="store_true", help="run EXTRA_PLAN (more seeds) instead of PLAN")
+    p.add_argument("--extra2", action="store_true", help="run EXTRA2_PLAN (ppo, sac, seeds 5-9) instead of PLAN")
     p.add_argument("--figure", default="docs/methods_vs_truth.png")
     a = p.parse_args(argv)
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     if not a.summarize_only:
-        run_plan(a.scenario, a.objective, out, 60.0 * a.deadline_min, EXTRA_PLAN if a.extra else PLAN)
+        plan = EXTRA2_PLAN if a.extra2 else EXTRA_PLAN if a.extra else PLAN
+        run_plan(a.scenario, a.objective, out, 60.0 * a.deadline_min, plan)
     if not pathlib.Path(a.truth).is_file():
         raise SystemExit(f"no certified optimum yet ({a.truth}): run agents/certify_worst_case.py, then --summarize-only")
     runs = find_runs([out])
@@ -201,7 +224,7 @@ def markdown_table(table: dict) -> str:
     """The README table: one row per method, per budget ``seeds: fraction median [min, max], success``."""
     lines = ["| method | " + " | ".join(f"budget {b}: seeds, excess reached median [min, max], success" for b in BUDGETS)
              + " |", "| --- |" + " --- |" * len(BUDGETS)]
-    for m in ("random", "lhs", "cmaes", "bo", "screen"):
+    for m in METHODS:
         if m not in table:
             continue
         cells = []

@@ -1,6 +1,8 @@
 """Superposition screening (vbi_env.search.screen) against coupled runs."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -13,6 +15,7 @@ from vbi_env.search.screen import (combo_extremes, pattern_refine, screen_grid, 
                                    top_local_maxima)
 from vbi_env.search.space import SearchSpace, evaluate_params, prepare_base, shared_bridges
 from vbi_env.simulation import simulate_batch
+from vbi_env.validation import read_search_history
 
 
 def two_force_raw(speeds_kmh=(36.0, 72.0), entry_s=0.3, search=True) -> dict:
@@ -85,6 +88,14 @@ def test_screen_method_budget_and_replay(tmp_path):
     replay = simulate(load_scenario(r["best_scenario"]), record_history=False)
     assert replay.objective == pytest.approx(r["best_objective"], rel=1e-9)
     assert r["best_objective"] == max(h["objective"] for h in rows)
+    # strict JSON: the auxiliary rows' -inf scores are written as null and read back as -inf
+    text = (tmp_path / "out" / "history.json").read_text()
+    saved = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-standard JSON constant {c}"))
+    aux = [h for h in saved["history"] if h["info"].get("auxiliary")]
+    assert aux and all(h["objective"] is None for h in aux)
+    assert read_search_history(tmp_path / "out" / "history.json")["history"][0]["objective"] == float("-inf")
+    again = run_search(sc, method="screen", budget=14, seed=1, out_dir=tmp_path / "out", progress=False)
+    assert again["best_objective"] == r["best_objective"]       # resumed from the strict file
 
 
 def test_screen_refuses_other_parameters(tmp_path):

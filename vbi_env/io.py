@@ -1,4 +1,5 @@
-"""Atomic file writes: the one helper every writer of result and cache files uses.
+"""Atomic file writes and strict JSON: the helpers every writer of result and
+cache files uses.
 
 A reader never sees a half-written file: the data go to a temporary file in
 the target's folder, which then replaces the target in one ``os.replace``
@@ -7,11 +8,13 @@ the target's folder, which then replaces the target in one ``os.replace``
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 import pathlib
 import tempfile
 
-__all__ = ["atomic_open", "atomic_write_text"]
+__all__ = ["atomic_open", "atomic_write_text", "jsonable", "strict_json"]
 
 
 @contextlib.contextmanager
@@ -51,3 +54,27 @@ def atomic_write_text(path, text: str) -> pathlib.Path:
     with atomic_open(path, "w") as f:
         f.write(text)
     return pathlib.Path(path)
+
+
+def jsonable(obj):
+    """``obj`` with numpy arrays and scalars as Python values and non-finite
+    floats as ``None``, so it serialises as strict JSON (RFC 8259 has no
+    NaN or Infinity; ``json.dumps`` would write ``-Infinity``)."""
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        return jsonable(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def strict_json(obj, **kw) -> str:
+    """``json.dumps`` of :func:`jsonable` ``(obj)``: non-finite numbers become ``null``."""
+    return json.dumps(jsonable(obj), allow_nan=False, **kw)

@@ -388,7 +388,9 @@ class Table:
 
 
 # ============================================================ search history
-HISTORY_ROW_NUMBERS = ("objective", "best", "wall_s")
+#: Row values that may be ``null`` (strict JSON's non-finite): -inf on reading - the objective of the
+#: screen's auxiliary single-vehicle rows and the best before the first candidate.
+HISTORY_ROW_SCORES = ("objective", "best")
 
 
 def read_search_history(path) -> dict:
@@ -396,6 +398,8 @@ def read_search_history(path) -> dict:
 
     A truncated file, another JSON type, or rows missing keys raise one
     ScenarioError naming the file and what is wrong; the file is never changed.
+    Scores written as ``null`` (:data:`HISTORY_ROW_SCORES`, and ``info.objective``)
+    come back as -inf; files of earlier versions with ``-Infinity`` read too.
     """
     import json
     import pathlib
@@ -416,13 +420,27 @@ def read_search_history(path) -> dict:
         raise top.where.at("keys").error(keys, "a list of scenario keys")
     for row in top.tables("history"):
         row.integer("crossings", ge=1)
-        for name in HISTORY_ROW_NUMBERS:
-            row.number(name)
+        row.number("wall_s")
+        info = row.table("info")
+        for table, name in [(row, n) for n in HISTORY_ROW_SCORES] + [(info, "objective")]:
+            if name in table.data:
+                table.data[name] = _score(table.where.at(name), table.data[name])
+        for name in HISTORY_ROW_SCORES:
+            if name not in row.data:
+                raise row.where.at(name).missing("a number or null")
         params = row.table("params")
         for k in keys:
             params.number(k)
-        row.table("info")
     return data
+
+
+def _score(w: Where, value) -> float:
+    """A history score: a number (infinities allowed) or null (-inf)."""
+    if value is None:
+        return float("-inf")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value:
+        raise w.error(value, "a number or null")
+    return float(value)
 
 
 # ============================================================ other inputs

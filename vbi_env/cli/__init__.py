@@ -14,13 +14,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
-import math
 import pathlib
 import sys
 import warnings
 
 from ..errors import ScenarioError
+from ..io import strict_json
 from ..validation import Where, integer, number
 
 COMMANDS = ("run", "vehicle", "validate", "modes", "sweep", "search", "compare", "bench", "stats")
@@ -98,22 +97,6 @@ def add_common(p: argparse.ArgumentParser) -> None:
                    help="show the Python traceback of an error (as vbi --debug)")
 
 
-def _jsonable(obj):
-    import numpy as np
-
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return _jsonable(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
 def _one_line(text) -> str:
     return " ".join(str(text).split()) or "(no message)"
 
@@ -160,7 +143,7 @@ def main(argv=None) -> int:
     if status is not None:
         return status
     if getattr(args, "json", False):
-        print(json.dumps(_jsonable(out), allow_nan=False))
+        print(strict_json(out))
     code = out.get("_exit", 0) if isinstance(out, dict) else 0
     return int(code)
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import pathlib
 import sys
 import time
@@ -31,7 +30,7 @@ import warnings
 import numpy as np
 
 from ..errors import ScenarioError
-from ..io import atomic_write_text
+from ..io import atomic_write_text, strict_json
 from ..scenario import dump_scenario
 from ..validation import read_search_history
 from .space import BudgetExhausted, SearchSpace, evaluate_params, params_to_scenario, shared_bridges
@@ -173,10 +172,10 @@ class Recorder:
             return
         saved_tail = self._saved[len(self.history):]        # unreplayed saved rows stay on disk
         rows = self.history + saved_tail
-        atomic_write_text(self.out_dir / "history.json", json.dumps({
+        atomic_write_text(self.out_dir / "history.json", strict_json({
             "method": self.method, "seed": self.seed, "scenario": self.base.name,
             "objective": self.space.objective, "keys": list(self.space.keys), "budget": self.budget,
-            "notes": self.notes, "history": rows}, indent=1, default=float))
+            "notes": self.notes, "history": rows}, indent=1))
         buf = io.StringIO()
         w = csv.writer(buf)
         w.writerow(["crossings", "objective", "best", "wall_s", "daf", "peak"] + [f"param:{k}" for k in self.space.keys])
@@ -186,9 +185,9 @@ class Recorder:
                        + [r["params"][k] for k in self.space.keys])
         atomic_write_text(self.out_dir / "history.csv", buf.getvalue())
         if self.best_info is not None:
-            atomic_write_text(self.out_dir / "best.json", json.dumps(
+            atomic_write_text(self.out_dir / "best.json", strict_json(
                 {"objective": self.best, "method": self.method, "seed": self.seed, "info": self.best_info},
-                indent=1, default=float))
+                indent=1))
 
     def close(self):
         self._flush()
