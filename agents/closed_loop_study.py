@@ -47,6 +47,7 @@ class EnvConfig(NamedTuple):
     max_entry_delay_s: float = 2.0
     control_interval_s: float = 0.1
     max_accel_mps2: float = 2.0
+    max_jerk_mps3: float | None = None      # None: the acceleration may jump every interval
 
 
 def build_env(n_envs: int, cfg: EnvConfig):
@@ -58,7 +59,8 @@ def build_env(n_envs: int, cfg: EnvConfig):
         ov.update({f"vehicles.{i}.speed_kmh": v for i, v in enumerate(OPTIMUM_SPEEDS_KMH)})
     return SB3CrossingVecEnv(SCENARIO, num_envs=n_envs, overrides=ov, randomize=cfg.start == "random",
                              v_min_kmh=cfg.v_min_kmh, max_entry_delay_s=cfg.max_entry_delay_s,
-                             control_interval=cfg.control_interval_s, max_accel=cfg.max_accel_mps2)
+                             control_interval=cfg.control_interval_s, max_accel=cfg.max_accel_mps2,
+                             max_jerk=cfg.max_jerk_mps3)
 
 
 def profile_range_kmh(points) -> tuple[float, float]:
@@ -155,8 +157,9 @@ def run(a) -> None:
     from stable_baselines3.common.vec_env import VecNormalize
 
     torch.set_num_threads(1)
-    cfg = EnvConfig(start=a.start)
-    out = pathlib.Path(a.out or f"logs/closed_loop/{a.algo}-{a.start}-{a.seed}")
+    cfg = EnvConfig(start=a.start, max_jerk_mps3=a.max_jerk)
+    jerk = "" if a.max_jerk is None else f"-jerk{a.max_jerk:g}"
+    out = pathlib.Path(a.out or f"logs/closed_loop/{a.algo}{jerk}-{a.start}-{a.seed}")
     out.mkdir(parents=True, exist_ok=True)
     base = build_env(a.n_envs, cfg)
     logged = episode_logger_class()(base, out)
@@ -329,6 +332,8 @@ def main(argv=None):
     r.add_argument("--n-envs", type=int, default=32)
     r.add_argument("--start", choices=("optimum", "random"), default="optimum")
     r.add_argument("--max-wall-s", type=float, default=600.0)
+    r.add_argument("--max-jerk", type=float, default=None,
+                   help="m/s^3: limit the change of acceleration between control intervals")
     r.add_argument("--out", default=None)
     s = sub.add_parser("summary")
     s.add_argument("logdir", nargs="?", default="logs/closed_loop")

@@ -106,6 +106,28 @@ def test_braking_limited_by_adhesion_and_type(sc):
     assert info["acceleration_mps2"][1] <= 0.5 + 1e-9        # Goldhofer traction limit
 
 
+def test_jerk_limit_ramps_the_brake(sc, tmp_path):
+    """max_jerk = 5 m/s^3 at 0.1 s intervals: a full brake command builds up by
+    0.5 m/s^2 per interval to the mu g limit (2.94 m/s^2 at mu 0.3), releasing
+    it ramps back the same way; the episode still replays open loop."""
+    env = CrossingEnv(sc, max_accel=20.0, mu=0.3, control_interval=0.1, max_jerk=5.0, randomize=False,
+                      max_entry_delay_s=0.0)
+    env.reset(seed=0)
+    a = np.zeros(env.action_space.shape, np.float32)
+    a[:2] = -1.0
+    got = [env.step(a)[4]["acceleration_mps2"][0] for _ in range(8)]
+    expect = np.maximum(-0.5 * np.arange(1, 9), -0.3 * 9.81)
+    np.testing.assert_allclose(got, expect, rtol=1e-9)
+    a[:2] = 1.0
+    info = env.step(a)[4]
+    assert info["acceleration_mps2"][0] == pytest.approx(-0.3 * 9.81 + 0.5, rel=1e-9)
+    total, term, trunc = 0.0, False, False
+    while not (term or trunc):
+        _, r, term, trunc, info = env.step(a)
+    direct = vbi_env.simulate(vbi_env.load_scenario(env.save_episode(tmp_path / "jerk.toml")), record_history=False)
+    assert direct.objective == pytest.approx(info["objective"], rel=1e-9)
+
+
 def test_episode_replays_from_toml(sc, tmp_path):
     """An episode's speed profiles and entry times, saved as a scenario TOML,
     replay through `vbi run` to the episode's objective within 1e-9."""

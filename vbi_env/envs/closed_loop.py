@@ -15,7 +15,10 @@ Control law (the action table is in :class:`~vbi_env.envs.crossing.CrossingEnv`)
   IN TRAVEL (``dv/ds = g = a / (v0 + max(a, 0) T)``, the exact exp law of the
   travel segments), clipped so the speed at the end of the interval (hence
   throughout it) stays in ``[v_min, v_max_i]``.  ``|a| <= g v`` never exceeds
-  the commanded magnitude.  A piecewise-linear speed in travel is exactly a
+  the commanded magnitude.  With ``max_jerk`` (m/s^3) the commanded
+  acceleration moves by at most ``max_jerk T`` from the previous interval's
+  realised one (0 at the start): a brake or throttle that builds up.
+  A piecewise-linear speed in travel is exactly a
   ``speed_profile``: the episode replays as a scenario (:meth:`episode_raw`).
 * Timing: commands start on solver steps.  The last solver step of every
   interval waits for the next command (its last RK4 stage, at the command
@@ -57,10 +60,11 @@ class Arguments(NamedTuple):
     travel_margin_m: float | None
     max_entry_delay_s: float
     mu: float
+    max_jerk_mps3: float | None
 
 
 def check_arguments(dt_s: float, control_interval, max_accel, v_min_kmh, v_max_kmh, time_limit_s,
-                    travel_margin_m, max_entry_delay_s=1.0, mu=0.8) -> Arguments:
+                    travel_margin_m, max_entry_delay_s=1.0, mu=0.8, max_jerk=None) -> Arguments:
     """ValueError naming the first argument out of range (``v_min_kmh = 0: expected a number > 0``)."""
     v_min = env_number("v_min_kmh", v_min_kmh, gt=0.0)
     v_max = env_number("v_max_kmh", v_max_kmh, optional=True, gt=v_min)
@@ -69,7 +73,8 @@ def check_arguments(dt_s: float, control_interval, max_accel, v_min_kmh, v_max_k
                      env_number("time_limit_s", time_limit_s, optional=True, gt=0.0),
                      env_number("travel_margin_m", travel_margin_m, optional=True, ge=0.0),
                      env_number("max_entry_delay_s", max_entry_delay_s, ge=0.0),
-                     env_number("mu", mu, gt=0.0, le=2.0))
+                     env_number("mu", mu, gt=0.0, le=2.0),
+                     env_number("max_jerk", max_jerk, optional=True, gt=0.0))
 
 
 class StepResult(NamedTuple):
@@ -110,7 +115,8 @@ class CrossingEpisodes:
     def __init__(self, scenario, batch: int = 1, overrides: dict | None = None, control_interval: float = 0.1,
                  max_accel: float = 2.0, v_min_kmh: float = 10.0, v_max_kmh: float | None = None,
                  objective: str | None = None, randomize: bool = False, time_limit_s: float | None = None,
-                 travel_margin_m: float | None = None, max_entry_delay_s: float = 1.0, mu: float = 0.8):
+                 travel_margin_m: float | None = None, max_entry_delay_s: float = 1.0, mu: float = 0.8,
+                 max_jerk: float | None = None):
         from ..road import build_road
         from ..search.space import get_bridge
         from ..simulation import assemble, scenario_effects, static_envelope, vehicle_models
@@ -123,7 +129,7 @@ class CrossingEpisodes:
         else:
             sc = load_scenario(scenario, ov)
         args = check_arguments(sc.dt_s, control_interval, max_accel, v_min_kmh, v_max_kmh, time_limit_s,
-                               travel_margin_m, max_entry_delay_s, mu)
+                               travel_margin_m, max_entry_delay_s, mu, max_jerk)
         self.B = int(batch)
         self.scenario = sc
         self.objective = sc.search.objective
@@ -138,6 +144,7 @@ class CrossingEpisodes:
         self.max_accel = args.max_accel_mps2
         self.max_entry_delay_s = args.max_entry_delay_s
         self.mu = args.mu
+        self.max_jerk = args.max_jerk_mps3
         self.v_min = args.v_min_mps
         vmax_types = np.array([m.max_speed_mps for m in self.vehicles], float)
         self.v_max = vmax_types if args.v_max_mps is None else np.minimum(vmax_types, args.v_max_mps)
@@ -290,6 +297,9 @@ class CrossingEpisodes:
         s, v, _ = travel_state(kin, t_cmd)
         T = self.control_interval
         acc = np.clip(np.clip(actions[:, :self.nv], -1.0, 1.0) * self.max_accel, self.acc_low, self.acc_high)
+        if self.max_jerk is not None:
+            step = self.max_jerk * T
+            acc = np.clip(acc, self.last_acc - step, self.last_acc + step)
         g = travel_slope(acc, v, T, self.v_min, self.v_max)
         g = np.where(np.isfinite(self.leave_time), 0.0, g)
         live = ~self.done

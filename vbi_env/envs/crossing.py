@@ -135,6 +135,7 @@ class CrossingEnv(gym.Env):
     | max_accel          | float            | 2.0     | m/s^2 for an action of 1                           |
     | max_entry_delay_s  | float            | 1.0     | s for an entry-delay action of +-1 (0: no timing action) |
     | mu                 | float            | 0.8     | tyre-road adhesion: \\|a\\| <= mu g                  |
+    | max_jerk           | float or None    | None    | m/s^3: the acceleration moves by <= max_jerk x control_interval per step (None: no limit) |
     | v_min_kmh          | float            | 10.0    | lower speed bound                                  |
     | v_max_kmh          | float or None    | None    | upper bound (None: each vehicle type's maximum)    |
     | objective          | str or None      | None    | "daf" / "peak" (None: the scenario's ``[search]``) |
@@ -154,9 +155,10 @@ class CrossingEnv(gym.Env):
                  max_accel: float = 2.0, v_min_kmh: float = 10.0, v_max_kmh: float | None = None,
                  objective: str | None = None, randomize: bool = False, time_limit_s: float | None = None,
                  travel_margin_m: float | None = None, record_path=None, render_mode=None,
-                 max_entry_delay_s: float = 1.0, mu: float = 0.8):
+                 max_entry_delay_s: float = 1.0, mu: float = 0.8, max_jerk: float | None = None):
         self.episodes = CrossingEpisodes(scenario, 1, overrides, control_interval, max_accel, v_min_kmh, v_max_kmh,
-                                         objective, randomize, time_limit_s, travel_margin_m, max_entry_delay_s, mu)
+                                         objective, randomize, time_limit_s, travel_margin_m, max_entry_delay_s, mu,
+                                         max_jerk)
         ep = self.episodes
         self.scenario, self.objective, self.nv, self.effects = ep.scenario, ep.objective, ep.nv, ep.effects
         self.control_interval, self.time_limit_s = ep.control_interval, ep.time_limit_s
