@@ -153,6 +153,7 @@ class TimePart(NamedTuple):
     road_m: np.ndarray          # (nw, W) road height r
     road_rate_mps: np.ndarray   # (nw, W) v r'(x)
     accel_mps2: np.ndarray      # (nv, W) vehicle accelerations
+    any_on: np.ndarray          # (nw,) int: 1 if the wheel is on the deck in some lane (else phi, psi = 0)
 
 
 class StageWork(NamedTuple):
@@ -175,7 +176,8 @@ def make_time_part(S, lanes):
     return TimePart(np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nw, lanes)),
                     np.zeros((nw, nm, lanes)), np.zeros((nw, nm, lanes)), np.zeros((nw, nr, lanes)),
                     np.zeros((nw, lanes), dtype=np.int64), np.zeros((nw, lanes)), np.zeros(lanes, dtype=np.int64),
-                    np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nv, lanes)))
+                    np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nv, lanes)),
+                    np.zeros(nw, dtype=np.int64))
 
 
 def make_stage_work(S, lanes):
@@ -261,6 +263,7 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
     inv_dx, inv_dr, inv_road = 1.0 / Bt.dx_tab, 1.0 / Bt.dx_res, 1.0 / O.road_dx
     vehicle_travel(t, members, K, s_v, v_v, tp.accel_mps2)
     line = tp.line
+    any_on = tp.any_on
     for w in range(nw):
         veh = wheel_vehicle[w]
         xi = wheel_xi[w]
@@ -273,17 +276,24 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
             on_[w, l] = 1.0 if (x >= 0.0 and x <= L) else 0.0
             line[l] = wheel_line[b, w]
             cell[w, l], frac[w, l] = _cell(x, inv_dx, nx)
-        for j in range(nm):
-            for l in range(W):
-                i = cell[w, l]
-                f = frac[w, l]
-                on = on_[w, l]
-                ln = line[l]
-                phi[w, j, l] = on * ((1.0 - f) * phi_t[ln, i, j] + f * phi_t[ln, i + 1, j])
-                dphi[w, j, l] = on * ((1.0 - f) * dphi_t[ln, i, j] + f * dphi_t[ln, i + 1, j])
         on_somewhere = False
         for l in range(W):
             on_somewhere = on_somewhere or on_[w, l] != 0.0
+        any_on[w] = 1 if on_somewhere else 0
+        if not on_somewhere:        # off the deck in every lane (~3/4 of the wheel-steps): no lookups
+            for j in range(nm):
+                for l in range(W):
+                    phi[w, j, l] = 0.0
+                    dphi[w, j, l] = 0.0
+        else:
+            for j in range(nm):
+                for l in range(W):
+                    i = cell[w, l]
+                    f = frac[w, l]
+                    on = on_[w, l]
+                    ln = line[l]
+                    phi[w, j, l] = on * ((1.0 - f) * phi_t[ln, i, j] + f * phi_t[ln, i + 1, j])
+                    dphi[w, j, l] = on * ((1.0 - f) * dphi_t[ln, i, j] + f * dphi_t[ln, i + 1, j])
         if nr > 0 and with_residual and on_somewhere:       # off the deck everywhere: psi unused
             for l in range(W):
                 i, f = _cell(x_m[w, l], inv_dr, npsi)
@@ -325,16 +335,18 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
     W = lane_count(lanes, y.shape[1])
     u = sw.scratch[0]
     ud = sw.scratch[1]
+    any_on = tp.any_on
     for w in range(nw):
         for l in range(W):
             u[l] = road[w, l]
             ud[l] = road_rate[w, l]
-        for j in range(nm):
-            qj = y[nq + j]
-            vj = y[2 * nq + nm + j]
-            for l in range(W):
-                u[l] -= phi[w, j, l] * qj[l]
-                ud[l] -= phi[w, j, l] * vj[l] + dphi[w, j, l] * xdot[w, l] * qj[l]
+        if any_on[w] != 0:          # else phi = dphi = 0: the deck terms vanish
+            for j in range(nm):
+                qj = y[nq + j]
+                vj = y[2 * nq + nm + j]
+                for l in range(W):
+                    u[l] -= phi[w, j, l] * qj[l]
+                    ud[l] -= phi[w, j, l] * vj[l] + dphi[w, j, l] * xdot[w, l] * qj[l]
         for c in range(bw_idx.shape[1]):
             k = bw_idx[w, c]
             val = bw_val[w, c]
@@ -363,11 +375,7 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
     n_act = 0
     act = sw.wheels_on
     for w in range(nw):
-        any_on = False
-        for l in range(W):
-            if on_[w, l] != 0.0:
-                any_on = True
-        if any_on:
+        if any_on[w] != 0:
             act[n_act] = w
             n_act += 1
     if n_act == 0:
@@ -411,6 +419,7 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
     F = sw.force_N
     gen = sw.gen
     phi = tp.phi
+    any_on = tp.any_on
     accel = tp.accel_mps2
     bs_idx, bs_val, bw_idx, bw_val = V.bs_idx, V.bs_val, V.bw_idx, V.bw_val
     minv, minv_lo, minv_hi = V.minv, V.minv_lo, V.minv_hi
@@ -476,8 +485,9 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
         for l in range(W):
             load[l] = 0.0
         for w in range(nw):
-            for l in range(W):
-                load[l] += F[w, l] * phi[w, j, l]
+            if any_on[w] != 0:      # else phi = 0
+                for l in range(W):
+                    load[l] += F[w, l] * phi[w, j, l]
         qj = y[nq + j]
         vj = y[2 * nq + nm + j]
         for l in range(W):
