@@ -166,6 +166,8 @@ class StageWork(NamedTuple):
     scratch: np.ndarray         # (2, W) lane accumulators
     wheels_on: np.ndarray       # (nw,) int, wheels on the deck in some lane
     gen: np.ndarray             # (nq, W) generalised vehicle forces
+    spring_N: np.ndarray        # (ns, W) suspension element extensions, then forces
+    spring_rate: np.ndarray     # (ns, W) their extension rates
 
 
 def make_time_part(S, lanes):
@@ -184,9 +186,10 @@ def make_stage_work(S, lanes):
     nw = S.vehicle.wheel_xi.shape[0]
     nq = S.vehicle.minv.shape[0]
     nr = S.bridge.psi.shape[2]
+    ns = S.vehicle.bs_idx.shape[0]
     return StageWork(np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nr, lanes)),
                      np.zeros((nw, lanes)), np.zeros((2, lanes)), np.zeros(nw, dtype=np.int64),
-                     np.zeros((max(nq, 1), lanes)))
+                     np.zeros((max(nq, 1), lanes)), np.zeros((ns, lanes)), np.zeros((ns, lanes)))
 
 
 make_time_part_jit = nb.njit(cache=True)(make_time_part)
@@ -434,29 +437,35 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
         gi = gen[i]
         for l in range(W):
             gi[l] = lg * av[l]
-    ext = sw.scratch[0]
-    rate = sw.scratch[1]
-    for e in range(bs_idx.shape[0]):
+    # suspension elements in three passes, so the force law (the software tanh) runs
+    # as one flat loop: over the lanes of a block, over the elements for a lone member
+    ns = bs_idx.shape[0]
+    ext, rate = sw.spring_N, sw.spring_rate
+    for e in range(ns):
+        ee, re = ext[e], rate[e]
         for l in range(W):
-            ext[l] = 0.0
-            rate[l] = 0.0
+            ee[l] = 0.0
+            re[l] = 0.0
         for c in range(bs_idx.shape[1]):
             k = bs_idx[e, c]
             val = bs_val[e, c]
             yk = y[k]
             vk = y[off_v + k]
             for l in range(W):
-                ext[l] += val * yk[l]
-                rate[l] += val * vk[l]
-        ks, cs, fp, fc = spring_k[e], spring_c[e], spring_fpull[e], spring_fcomp[e]
+                ee[l] += val * yk[l]
+                re[l] += val * vk[l]
+    for e in range(ns):
         for l in range(W):
-            ext[l] = ks * ext[l] + cs * rate[l] + friction_force(rate[l], fp, fc, v_reg)
+            ext[e, l] = (spring_k[e] * ext[e, l] + spring_c[e] * rate[e, l]
+                         + friction_force(rate[e, l], spring_fpull[e], spring_fcomp[e], v_reg))
+    for e in range(ns):
+        fe = ext[e]
         for c in range(bs_idx.shape[1]):
             k = bs_idx[e, c]
             val = bs_val[e, c]
             gk = gen[k]
             for l in range(W):
-                gk[l] -= val * ext[l]
+                gk[l] -= val * fe[l]
     for w in range(nw):
         P = static_load[w]
         Fw = F[w]
