@@ -34,7 +34,7 @@ import numpy as np
 SCENARIO = "scenarios/asvej_beam_scania_goldhofer.toml"
 OPEN_LOOP_PEAK = 1.04205             # certified constant-speed optimum (objective peak)
 OPTIMUM_SPEEDS_KMH = (90.0, 62.0)    # Scania, Goldhofer at that optimum
-AT_CROSSINGS = (32, 100, 300, 700)   # crossings at which the summary compares the best
+AT_CROSSINGS = (32, 300, 1000, 3000, 10000)   # crossings at which the summary compares the best
 FIELDS = ("episode", "env_steps", "wall_s", "objective", "daf", "truncated", "diverged",
           "entry_offset_s", "min_speed_kmh_0", "max_speed_kmh_0", "min_speed_kmh_1", "max_speed_kmh_1")
 
@@ -206,9 +206,13 @@ def summary(a) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from vbi_env.scenario import load_scenario
+    from vbi_env.simulation import simulate
+
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
-    print(f"{'run':28s} {'episodes':>8s} {'steps':>7s} {'wall_s':>7s} {'best':>8s} {'mean':>7s} "
-          f"{'mean_last10%':>12s} {'best/OL-1':>9s} {'trunc':>5s} {'>OL_at':>6s} " + " ".join(f"best@{n:<4d}" for n in AT_CROSSINGS))
+    print(f"{'run':28s} {'episodes':>8s} {'steps':>7s} {'wall_s':>7s} {'best':>8s} {'replay':>8s} {'rel':>8s} "
+          f"{'mean':>7s} {'mean_last10%':>12s} {'best/OL-1':>9s} {'trunc':>5s} {'>OL_at':>6s} "
+          + " ".join(f"best@{n:<5d}" for n in AT_CROSSINGS))
     for path in sorted(pathlib.Path(a.logdir).glob("*/episodes.csv")):
         ep = read_episodes(path)
         if ep["objective"].size == 0:
@@ -217,10 +221,13 @@ def summary(a) -> None:
         best = np.maximum.accumulate(obj)
         tail = obj[int(0.9 * obj.size):]
         name = path.parent.name
+        saved = path.parent / "best_episode.toml"     # the best episode replayed open loop by `vbi run`
+        replay = simulate(load_scenario(saved), record_history=False).objective if saved.is_file() else float("nan")
         print(f"{name:28s} {obj.size:8d} {int(ep['env_steps'][-1]):7d} {ep['wall_s'][-1]:7.0f} {best[-1]:8.5f} "
+              f"{replay:8.5f} {replay / best[-1] - 1:8.1e} "
               f"{obj.mean():7.4f} {tail.mean():12.4f} {best[-1] / OPEN_LOOP_PEAK - 1:+9.2%} "
               f"{int(ep['truncated'].sum()):5d} {first_above(obj, OPEN_LOOP_PEAK):>6} "
-              + " ".join(f"{best[n - 1]:9.5f}" if n <= obj.size else f"{'-':>9s}" for n in AT_CROSSINGS))
+              + " ".join(f"{best[n - 1]:10.5f}" if n <= obj.size else f"{'-':>10s}" for n in AT_CROSSINGS))
         style = dict(label=name, lw=1.2)
         axes[0].plot(ep["env_steps"], best, **style)
         axes[1].plot(ep["wall_s"], best, **style)
