@@ -420,17 +420,17 @@ def read_search_history(path) -> dict:
         raise top.where.at("keys").error(keys, "a list of scenario keys")
     for row in top.tables("history"):
         row.integer("crossings", ge=1)
-        row.number("wall_s")
-        info = row.table("info")
-        for table, name in [(row, n) for n in HISTORY_ROW_SCORES] + [(info, "objective")]:
-            if name in table.data:
-                table.data[name] = _score(table.where.at(name), table.data[name])
         for name in HISTORY_ROW_SCORES:
             if name not in row.data:
                 raise row.where.at(name).missing("a number or null")
+            row.data[name] = _score(row.where.at(name), row.data[name])
+        row.number("wall_s")
         params = row.table("params")
         for k in keys:
             params.number(k)
+        info = row.table("info")
+        if "objective" in info.data:
+            info.data["objective"] = _score(info.where.at("objective"), info.data["objective"])
     return data
 
 
