@@ -322,16 +322,14 @@ def _parse_vehicles(top: Table) -> list:
         profile = _speed_profile(v)
         if "speed_kmh" in v and "speed_mps" in v:
             raise v.where.problem("give speed_kmh or speed_mps, not both")
+        constant = (v.number("speed_kmh", ge=MIN_SPEED_KMH) / 3.6 if "speed_kmh" in v
+                    else v.number("speed_mps", ge=MIN_SPEED_KMH / 3.6) if "speed_mps" in v else None)
         if profile:
-            speed = profile[0][1]
-            for key in ("speed_kmh", "speed_mps"):       # checked, but the profile sets the motion
-                if key in v:
-                    v.number(key, ge=MIN_SPEED_KMH / (1.0 if key == "speed_kmh" else 3.6))
-        elif "speed_kmh" not in v and "speed_mps" not in v:
+            speed = profile[0][1]                      # a constant speed beside it is checked, not used
+        elif constant is None:
             raise v.where.problem("give one of speed_kmh, speed_mps or speed_profile")
         else:
-            speed = (v.number("speed_kmh", ge=MIN_SPEED_KMH) / 3.6 if "speed_kmh" in v
-                     else v.number("speed_mps", ge=MIN_SPEED_KMH / 3.6))
+            speed = constant
         leader = _leader(v, vehicles)
         if leader is not None and leader.speed_profile:
             raise v.where.at("gap_m").problem("a platoon follower needs a leader at constant speed "

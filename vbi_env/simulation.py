@@ -209,14 +209,12 @@ def static_envelope(system: CoupledSystem, member: int = 0, n_positions: int = 8
 def front_axle_x(system: CoupledSystem, member: int, t_s: np.ndarray) -> np.ndarray:
     """Front-axle positions x (m, bridge frame) of every vehicle of ``member``
     at times ``t_s`` (T,): shape (T, nv)."""
-    from .coupling.kernels import vehicle_travel
+    from .coupling.system import travel_state
 
     K = system.kin
-    t_s = np.ascontiguousarray(np.atleast_1d(np.asarray(t_s, float)))
-    nv = K.direction.shape[1]
-    s, v, a = np.empty((nv, t_s.size)), np.empty((nv, t_s.size)), np.empty((nv, t_s.size))
-    vehicle_travel(t_s, np.full(t_s.size, member, dtype=np.int64), K, s, v, a)
-    return K.x_entry[member] + K.direction[member] * s.T
+    t_s = np.atleast_1d(np.asarray(t_s, float))
+    s, _, _ = travel_state(K, t_s, np.full(t_s.size, member, dtype=np.int64))
+    return K.x_entry[member] + K.direction[member] * s
 
 
 def side_results(system: CoupledSystem, monitor: Monitor, member: int, hi: np.ndarray, lo: np.ndarray) -> list:

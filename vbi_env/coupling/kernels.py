@@ -547,8 +547,9 @@ def effect_values(y, members, S, K, tp, F, dyn, stat, lanes):
 # ------------------------------------------------------------- cost model
 def flops_per_member_step(S) -> float:
     """Floating-point operations of one RK4 step of one member, counted from
-    the formulation (the loops above, every wheel as the masked kernels do;
-    a multiply-add counts 2, the software tanh 40).
+    the formulation (the loops above, every wheel; a multiply-add counts 2,
+    the software tanh 40).  The kernels skip the deck work of wheels off the
+    deck in every lane, so a GFLOP/s from this count is an effective rate.
 
     Per step: two time parts (t + dt/2 without, t + dt with the residual
     shapes), four right-hand sides, one solve of the residual loop

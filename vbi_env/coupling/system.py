@@ -670,13 +670,16 @@ def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: 
                          list(effects), V["dof_slices"], V["wheel_slices"], wheel_names, modes)
 
 
-def travel_state(kin: Kinematics, t_s: np.ndarray):
-    """Front-axle travel (m), speed (m/s) and acceleration (m/s^2), each (B, nv),
-    of every vehicle at times ``t_s`` (B,)."""
+def travel_state(kin: Kinematics, t_s: np.ndarray, members: np.ndarray | None = None):
+    """Front-axle travel (m), speed (m/s) and acceleration (m/s^2), each (n, nv),
+    of every vehicle of ``members`` (n,) (default: all B members, n = B) at
+    times ``t_s`` (n,; a scalar is broadcast)."""
     B, nv = kin.direction.shape
-    t = np.ascontiguousarray(np.broadcast_to(np.asarray(t_s, float), (B,)))
-    out = np.empty((3, nv, B))
-    vehicle_travel(t, np.arange(B, dtype=np.int64), kin, out[0], out[1], out[2])
+    members = np.arange(B, dtype=np.int64) if members is None else np.asarray(members, np.int64)
+    n = members.shape[0]
+    t = np.ascontiguousarray(np.broadcast_to(np.asarray(t_s, float), (n,)))
+    out = np.empty((3, nv, n))
+    vehicle_travel(t, members, kin, out[0], out[1], out[2])
     return out[0].T.copy(), out[1].T.copy(), out[2].T.copy()
 
 

@@ -17,7 +17,8 @@ Control law (the action table is in :class:`~vbi_env.envs.crossing.CrossingEnv`)
   throughout it) stays in ``[v_min, v_max_i]``.  ``|a| <= g v`` never exceeds
   the commanded magnitude.  With ``max_jerk`` (m/s^3) the commanded
   acceleration moves by at most ``max_jerk T`` from the previous interval's
-  realised one (0 at the start): a brake or throttle that builds up.
+  acceleration at its start (``g v0``; 0 before the first command): a brake
+  or throttle that builds up.
   A piecewise-linear speed in travel is exactly a
   ``speed_profile``: the episode replays as a scenario (:meth:`episode_raw`).
 * Timing: commands start on solver steps.  The last solver step of every

@@ -350,4 +350,3 @@ def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.n
     _advance(y, t, int(n_steps), steps_left, float(system.dt_s), S.vehicle, S.bridge, S.effect, S.options,
              system.kin, monitor.arrays(), history.arrays(), record, observe_end,
              lanes_of(1 if width == 1 else 2), width, order)
-
