@@ -76,6 +76,20 @@ EXTRA2_PLAN = [
 ]
 
 
+def missing_plan(out: pathlib.Path, methods=METHODS, seeds=range(10)) -> list:
+    """The (method, budget, [seed]) runs still missing from ``out`` (``--fill``): every method at every
+    budget for ``seeds``, a prefix run counting as done when its history reaches the budget."""
+    plan = []
+    for method in methods:
+        for budget in BUDGETS:
+            for seed in seeds:
+                history = run_folder(out, method, budget, seed) / "history.json"
+                done = history.is_file() and len(json.loads(history.read_text())["history"]) >= budget
+                if not done:
+                    plan.append((method, budget, [seed]))
+    return plan
+
+
 def is_prefix_run(method: str, budget: int) -> bool:
     """Whether a run of ``method`` at ``budget`` shares its first crossings with longer runs."""
     return method in PREFIX_FROM and budget >= PREFIX_FROM[method]
@@ -194,12 +208,18 @@ def main(argv=None):
     p.add_argument("--summarize-only", action="store_true")
     p.add_argument("--extra", action="store_true", help="run EXTRA_PLAN (more seeds) instead of PLAN")
     p.add_argument("--extra2", action="store_true", help="run EXTRA2_PLAN (ppo, sac, seeds 5-9) instead of PLAN")
+    p.add_argument("--fill", nargs="*", metavar="METHOD", default=None,
+                   help="run every missing (method, budget, seed) for seeds 0-9, for these methods (all if none given)")
     p.add_argument("--figure", default="docs/methods_vs_truth.png")
     a = p.parse_args(argv)
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     if not a.summarize_only:
-        plan = EXTRA2_PLAN if a.extra2 else EXTRA_PLAN if a.extra else PLAN
+        if a.fill is not None:
+            plan = missing_plan(out, tuple(a.fill) or METHODS)
+            print(f"{len(plan)} runs missing: " + ", ".join(f"{m} b{b} s{s[0]}" for m, b, s in plan), flush=True)
+        else:
+            plan = EXTRA2_PLAN if a.extra2 else EXTRA_PLAN if a.extra else PLAN
         run_plan(a.scenario, a.objective, out, 60.0 * a.deadline_min, plan)
     if not pathlib.Path(a.truth).is_file():
         raise SystemExit(f"no certified optimum yet ({a.truth}): run agents/certify_worst_case.py, then --summarize-only")
