@@ -12,9 +12,11 @@
 
 Writes ``logs/certify/seed<seed>/`` (``summary.json``, ``candidates_<obj>.json``,
 ``refinement_<obj>.json``, ``screened.npz``) and the landscape figures
-``docs/landscape_peak.png`` / ``docs/landscape_daf.png``.
+``docs/landscape_peak.png`` / ``docs/landscape_daf.png`` (``--figure-prefix``).
 
     PYTHONPATH=. python agents/certify_worst_case.py --seed 0
+    PYTHONPATH=. python agents/certify_worst_case.py --scenario scenarios/asvej_scania_goldhofer.toml \
+        --out logs/certify_plate --figure-prefix landscape_plate_
 """
 from __future__ import annotations
 
@@ -154,6 +156,8 @@ def main(argv=None):
     p.add_argument("--max-evals", type=int, default=120, help="coupled runs per refinement")
     p.add_argument("--out", default="logs/certify")
     p.add_argument("--docs", default="docs")
+    p.add_argument("--figure-prefix", default="landscape_",
+                   help="figures are <docs>/<prefix><objective>.png (e.g. landscape_plate_ for the plate)")
     a = p.parse_args(argv)
     out = pathlib.Path(a.out) / f"seed{a.seed}"
     out.mkdir(parents=True, exist_ok=True)
@@ -184,7 +188,7 @@ def main(argv=None):
         summary["results"][obj] = res
         (out / f"candidates_{obj}.json").write_text(json.dumps(cands, indent=1))
         (out / f"refinement_{obj}.json").write_text(json.dumps(refs, indent=1))
-        plot_landscape(screened, obj, res, pathlib.Path(a.docs) / f"landscape_{obj}.png")
+        plot_landscape(screened, obj, res, pathlib.Path(a.docs) / f"{a.figure_prefix}{obj}.png")
         log(f"{obj}: optimum {res['optimum']:.5f} at {res['params']} (last rounds changed it by "
             f"{100 * res['change_last_rounds']:.3f} %, certified {res['certified']})")
     summary["wall_s"] = time.perf_counter() - start
