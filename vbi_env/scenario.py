@@ -15,7 +15,7 @@ import tomllib
 import warnings
 from dataclasses import dataclass, field
 
-from .bridge import check_bridge_config
+from .bridge import check_bridge_config, zero_effect
 from .bridge.base import EFFECT_KINDS
 from .bridge.files import merge_bridge_file
 from .errors import ScenarioError
@@ -23,7 +23,7 @@ from .io import atomic_write_text
 from .road import parse_road
 from .vehicles.simple import BUILDERS as SIMPLE_VEHICLES, build_simple
 from .tomlio import read_toml
-from .validation import NO_ORIGINS, Origins, Table, Where, choice, inside, mapping, speed_profile
+from .validation import NO_ORIGINS, Origins, Table, Where, choice, dotted_key, inside, mapping, speed_profile
 
 TOP_KEYS = {"name", "free_vibration", "bridge", "road", "solver", "vehicles", "search", "effects", "description"}
 SOLVER_KEYS = {"dt", "contact", "friction", "friction_velocity", "n_iter"}
@@ -44,6 +44,8 @@ FRICTIONS = ("smooth", "none")
 MAX_DT_S = 0.05             # s; 0.001 s is typical
 MIN_DT_S = 1e-5             # s; smaller steps would take hours per crossing
 MIN_SPEED_KMH = 1.0         # slower is not a crossing (and would take hours to simulate)
+MAX_SPEED_KMH = 1000.0      # faster is no road vehicle (the simple vehicles' default maximum; a typo like
+                            # 1e9 would cross the deck within one step, or make a speed profile's grid endless)
 # Upper bounds that keep one crossing finite (a typo like 1e9 would never end):
 MAX_FREE_VIBRATION_S = 600.0
 MAX_APPROACH_LENGTH_M = 10_000.0
@@ -127,6 +129,13 @@ def parse_value(text: str):
         return text
 
 
+def _index(part: str, dotted: str, node: list) -> int:
+    """The list index ``part`` of ``--set dotted`` (digits only: ``-1`` is not a key)."""
+    if not part.isdigit() or int(part) >= len(node):
+        raise ScenarioError(f"--set {dotted}: no list element {part!r}")
+    return int(part)
+
+
 def _params_table(raw: dict, dotted: str, create: bool):
     """For ``vehicles.N.params.<path>``: (that vehicle's params table, path), else None."""
     m = _PARAMS_KEY.fullmatch(dotted)
@@ -168,10 +177,7 @@ def set_key(raw: dict, dotted: str, value) -> None:
     for i, part in enumerate(parts[:-1]):
         nxt = parts[i + 1]
         if isinstance(node, list):
-            try:
-                node = node[int(part)]
-            except (ValueError, IndexError):
-                raise ScenarioError(f"--set {dotted}: no list element {part!r}") from None
+            node = node[_index(part, dotted, node)]
             continue
         if not isinstance(node, dict):
             raise ScenarioError(f"--set {dotted}: {'.'.join(parts[:i]) or dotted!r} is not a table")
@@ -180,10 +186,7 @@ def set_key(raw: dict, dotted: str, value) -> None:
         node = node[part]
     last = parts[-1]
     if isinstance(node, list):
-        try:
-            node[int(last)] = value
-        except (ValueError, IndexError):
-            raise ScenarioError(f"--set {dotted}: no list element {last!r}") from None
+        node[_index(last, dotted, node)] = value
     elif isinstance(node, dict):
         node[last] = value
     else:
@@ -202,6 +205,8 @@ def get_key(raw: dict, dotted: str):
         from .vehicles import data_value, vehicle_file
 
         vehicle = raw["vehicles"][int(_PARAMS_KEY.fullmatch(dotted).group(1))]
+        if vehicle.get("type") in SIMPLE_VEHICLES and path in vehicle:   # their parameters sit in the table
+            return vehicle[path]
         file = vehicle_file(str(vehicle.get("type", "")))
         if file is None:
             raise ScenarioError(f"scenario has no key {dotted!r}")
@@ -209,6 +214,8 @@ def get_key(raw: dict, dotted: str):
     node = raw
     for part in dotted.split("."):
         try:
+            if isinstance(node, list) and not part.isdigit():
+                raise KeyError(part)
             node = node[int(part)] if isinstance(node, list) else node[part]
         except (KeyError, IndexError, ValueError, TypeError):
             raise ScenarioError(f"scenario has no key {dotted!r}") from None
@@ -285,7 +292,7 @@ def scenario_from_dict(raw: dict, base_dir=".", source=None, text: str | None = 
     v_reg = solver.number("friction_velocity", 0.01, gt=0.0)
     n_iter = solver.integer("n_iter", 3, ge=1)
     vehicles = _parse_vehicles(top)
-    effects = _parse_effects(top, deck)
+    effects = _parse_effects(top, deck, bridge)
     search = _parse_search(top, [e["name"] for e in effects])
     return Scenario(name, raw, base_dir, pathlib.Path(source) if source else None, free_vib, bridge, road,
                     approach, dt, contact, friction, v_reg, n_iter, tuple(vehicles), tuple(effects), search,
@@ -322,8 +329,9 @@ def _parse_vehicles(top: Table) -> list:
         profile = _speed_profile(v)
         if "speed_kmh" in v and "speed_mps" in v:
             raise v.where.problem("give speed_kmh or speed_mps, not both")
-        constant = (v.number("speed_kmh", ge=MIN_SPEED_KMH) / 3.6 if "speed_kmh" in v
-                    else v.number("speed_mps", ge=MIN_SPEED_KMH / 3.6) if "speed_mps" in v else None)
+        constant = (v.number("speed_kmh", ge=MIN_SPEED_KMH, le=MAX_SPEED_KMH) / 3.6 if "speed_kmh" in v
+                    else v.number("speed_mps", ge=MIN_SPEED_KMH / 3.6, le=MAX_SPEED_KMH / 3.6) if "speed_mps" in v
+                    else None)
         if profile:
             speed = profile[0][1]                      # a constant speed beside it is checked, not used
         elif constant is None:
@@ -366,7 +374,7 @@ def _speed_profile(v: Table) -> tuple:
     if "speed_profile" not in v:
         return ()
     points = speed_profile(v.where.at("speed_profile"), v.get("speed_profile"), min_speed_kmh=MIN_SPEED_KMH,
-                           max_abs_x_m=MAX_PROFILE_X_M)
+                           max_abs_x_m=MAX_PROFILE_X_M, max_speed_kmh=MAX_SPEED_KMH)
     return tuple((x, kmh / 3.6) for x, kmh in points)
 
 
@@ -393,7 +401,7 @@ def _flat_params(table: dict, prefix: str = "") -> dict:
     return out
 
 
-def _parse_effects(top: Table, deck) -> list:
+def _parse_effects(top: Table, deck, bridge: dict) -> list:
     effects = []
     for i, e in enumerate(top.tables("effects", EFFECT_KEYS)):
         kind = e.choice("kind", EFFECT_KINDS)
@@ -401,6 +409,10 @@ def _parse_effects(top: Table, deck) -> list:
         if deck is not None:
             inside(e.where.at("x"), x, 0.0, deck[0], "on the deck, 0 <= x <= length")
             inside(e.where.at("y"), y, 0.0, deck[1], "on the deck, 0 <= y <= width")
+            why = zero_effect(bridge, kind, x, y)
+            if why:
+                raise e.where.at("x").error(x, f"a point where the {kind} can be non-zero ({why}: its DAF is "
+                                                "undefined)")
         effects.append({"name": e.string("name", f"{kind}_{i}"), "kind": kind, "x": x, "y": y})
     names = [e["name"] for e in effects]
     if len(set(names)) != len(names):
@@ -437,14 +449,23 @@ def _parse_search(top: Table, effect_names) -> SearchSpec:
         raise table.where.at("effects").error(unknown[0], f"one of the [[effects]] names {', '.join(effect_names)}")
     params = []
     for p in table.tables("params", PARAM_KEYS):
+        key = dotted_key(p.where.at("key"), p.string("key"))
+        if key in [q.key for q in params]:
+            raise p.where.at("key").error(key, "a key not already searched (each key once in [[search.params]])")
         low, high = p.number("low"), p.number("high")
         if not high > low:
             raise p.where.at("high").error(high, f"a number > low = {low:g}")
-        params.append(SearchParam(p.string("key"), low, high))
+        params.append(SearchParam(key, low, high))
     ref = None
     if "reference_static" in table:
         ref_table = table.table("reference_static")
-        ref = {k: ref_table.number(k) for k in ref_table.data}
+        ref = {}
+        for k in ref_table.data:
+            if effect_names and effect_side(k)[0] not in effect_names:
+                raise ref_table.where.at(k).unknown(effect_names)
+            ref[k] = ref_table.number(k)
+            if ref[k] == 0.0:      # the peak objective divides by it
+                raise ref_table.where.at(k).error(ref[k], "a non-zero static extreme (the peak objective divides by it)")
     return SearchSpec(objective, tuple(chosen), tuple(params), ref)
 
 
@@ -498,5 +519,5 @@ def parse_sets(items) -> dict:
         if "=" not in item:
             raise ScenarioError(f"--set {item!r} must be KEY=VALUE")
         key, value = item.split("=", 1)
-        out[key.strip()] = parse_value(value.strip())
+        out[dotted_key(Where("--set KEY"), key)] = parse_value(value.strip())
     return out

@@ -59,7 +59,7 @@ import numpy as np
 from .errors import ScenarioError
 from .io import atomic_write_text
 from .scenario import Scenario, load_scenario, parse_value, typed_value, with_overrides
-from .validation import Where, integer, number
+from .validation import Where, dotted_key, integer, number
 
 __all__ = ["Distribution", "Vary", "CodeAllowance", "CODE_ALLOWANCES", "StatsResult", "parse_dist", "parse_vary",
            "road_seed", "draw_run", "run_overrides", "describe", "gumbel_characteristic", "convergence",
@@ -78,6 +78,8 @@ N_CHECKPOINTS = 24
 RUNS_CSV = "runs.csv"
 META_JSON = "stats_meta.json"
 
+#: exp() of more overflows a float: lognormal(m, s) needs |m| + 10 s below it
+MAX_LOG_ARGUMENT = 700.0
 #: number of parameters of each continuous distribution
 _ARITY = {"uniform": 2, "normal": 2, "truncnormal": 4, "lognormal": 2}
 
@@ -176,6 +178,9 @@ def parse_dist(text: str, where: str = "--vary") -> Distribution:
         raise ScenarioError(f"{where}: the parameters of {text!r} must be finite")
     if kind in ("normal", "truncnormal", "lognormal") and not nums[1] > 0:
         raise ScenarioError(f"{where}: the standard deviation of {text!r} must be positive")
+    if kind == "lognormal" and not abs(nums[0]) + 10.0 * nums[1] < MAX_LOG_ARGUMENT:
+        raise ScenarioError(f"{where}: lognormal(m,s) takes m and s of the log of the value: {text!r} gives values "
+                            f"beyond exp({MAX_LOG_ARGUMENT:g}) (|m| + 10 s must be < {MAX_LOG_ARGUMENT:g})")
     bounds = {"uniform": nums[:2], "truncnormal": nums[2:]}.get(kind)
     if bounds and not bounds[1] > bounds[0]:
         raise ScenarioError(f"{where}: the bounds of {text!r} must satisfy a < b")
@@ -187,7 +192,28 @@ def parse_vary(text: str) -> Vary:
     key, sep, dist = str(text).partition("=")
     if not sep or not key.strip():
         raise ScenarioError(f"--vary {text!r} must be KEY=DIST, e.g. vehicles.0.speed_kmh=uniform(50,80)")
-    return Vary(key.strip(), parse_dist(dist, f"--vary {key.strip()}"))
+    key = dotted_key(Where(f"--vary {text!r}: KEY"), key)
+    return Vary(key, parse_dist(dist, f"--vary {key}"))
+
+
+def _probe_values(dist: Distribution) -> tuple:
+    """Values of ``dist`` that show whether the scenario takes it: every choice,
+    the ends of uniform and truncnormal, the median of normal and lognormal."""
+    a = dist.args
+    if dist.kind == "lognormal":
+        return (math.exp(a[0]),)
+    return {"choice": a, "uniform": a[:2], "truncnormal": a[2:], "normal": a[:1]}[dist.kind]
+
+
+def _check_vary(sc: Scenario, vary: Vary) -> None:
+    """Fail before the first run when the scenario rejects a value of ``--vary``
+    (an unknown key, a choice that is no valid value, a bound out of range)."""
+    for x in _probe_values(vary.dist):
+        value = x if vary.dist.kind == "choice" else typed_value(vary.key, x)
+        try:
+            with_overrides(sc, {vary.key: value})
+        except ScenarioError as exc:
+            raise ScenarioError(f"--vary {vary.key}={vary.dist.text}: the value {value!r} is rejected: {exc}") from None
 
 
 # ---------------------------------------------------------------- the draws
@@ -474,6 +500,8 @@ def monte_carlo(scenario, runs: int, seed: int = 0, vary=(), budget_s: float | N
     if isinstance(scenario, Scenario) and overrides:
         sc = with_overrides(sc, overrides)
     keep_road = fixed_road or "road.seed" in keys
+    for v in varies:
+        _check_vary(sc, v)
     out_dir = pathlib.Path(out_dir) if out_dir is not None else None
     rows = _resume(out_dir, _study_meta(sc, seed, varies, fixed_road)) if out_dir else []
     start = time.perf_counter()

@@ -20,9 +20,9 @@ import numpy as np
 
 from .errors import ScenarioError
 from .scenario import Scenario, load_scenario, parse_value, typed_value, with_overrides
-from .validation import Where, integer, number
+from .validation import Where, dotted_key, integer, number
 
-MAX_SWEEP_POINTS = 100_000   # points along one --param axis
+MAX_SWEEP_POINTS = 100_000   # points along one --param axis, and in the whole grid
 
 __all__ = ["run_sweep", "plot_sweep", "write_sweep_csv", "parse_param", "tied_keys", "axle_spacings",
            "resonance_speeds"]
@@ -34,6 +34,10 @@ def tied_keys(key: str) -> list[str]:
     keys = [k.strip() for k in str(key).split(",")]
     if not all(keys):
         raise ScenarioError(f"--param {key!r}: empty key in a comma-separated list of tied keys")
+    for k in keys:
+        dotted_key(Where(f"--param {str(key).strip()}: KEY"), k)
+    if len(set(keys)) != len(keys):
+        raise ScenarioError(f"--param {key!r}: a key is tied to itself")
     return keys
 
 
@@ -108,6 +112,14 @@ def run_sweep(scenario, params, progress: bool = True, chunk: int = 64, override
     if not params:
         raise ScenarioError("a sweep needs at least one --param KEY=START:STOP:N")
     params = [(str(k), float(a), float(b), int(n)) for k, a, b, n in params]
+    swept = [k for p in params for k in tied_keys(p[0])]
+    twice = next((k for k in swept if swept.count(k) > 1), None)
+    if twice is not None:
+        raise ScenarioError(f"--param: {twice!r} is swept twice (give each key one --param)")
+    total = int(np.prod([p[3] for p in params], dtype=float))
+    if total > MAX_SWEEP_POINTS:
+        raise ScenarioError(f"--param: the grid has {total:g} points ({' x '.join(str(p[3]) for p in params)}); "
+                            f"expected at most {MAX_SWEEP_POINTS}")
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario, overrides)
     if isinstance(scenario, Scenario) and overrides:
         sc = with_overrides(sc, overrides)

@@ -298,20 +298,51 @@ def finite_array(w: Where, values, what: str = "finite values"):
     return a
 
 
-def speed_profile(w: Where, value, *, min_speed_kmh: float, max_abs_x_m: float) -> tuple:
+def speed_profile(w: Where, value, *, min_speed_kmh: float, max_abs_x_m: float,
+                  max_speed_kmh: float = math.inf) -> tuple:
     """``[[x_m, speed_kmh], ...]``: at least two points, ``x`` strictly increasing
-    within ``+-max_abs_x_m``, speeds >= ``min_speed_kmh``; returns the pairs as floats."""
+    within ``+-max_abs_x_m``, speeds in ``[min_speed_kmh, max_speed_kmh]``; returns the pairs as floats."""
+    speeds = (f"speeds >= {min_speed_kmh:g} km/h" if math.isinf(max_speed_kmh)
+              else f"speeds >= {min_speed_kmh:g} and <= {max_speed_kmh:g} km/h")
     expected = (f"a list of at least two [x_m, speed_kmh] pairs, x strictly increasing in "
-                f"[-{max_abs_x_m:g}, {max_abs_x_m:g}] m, speeds >= {min_speed_kmh:g} km/h")
+                f"[-{max_abs_x_m:g}, {max_abs_x_m:g}] m, {speeds}")
     if not isinstance(value, list) or len(value) < 2:
         raise w.error(value, expected)
     points = []
     for i, pair in enumerate(value):
         x, v = numbers(w.at(i), pair, length=2)
-        if abs(x) > max_abs_x_m or v < min_speed_kmh or (points and x <= points[-1][0]):
+        if abs(x) > max_abs_x_m or not min_speed_kmh <= v <= max_speed_kmh or (points and x <= points[-1][0]):
             raise w.at(i).error(pair, expected)
         points.append((x, v))
     return tuple(points)
+
+
+_KEY_PART_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_-]*|[0-9]+")
+DOTTED_KEY_EXPECTED = "a dotted scenario key (key names and list indices >= 0, e.g. vehicles.0.speed_kmh)"
+
+
+def _bad_key_part(key: str) -> str | None:
+    """The first part of a dotted key that is no key name or list index (None if all are).
+    After ``vehicles.N.params.`` the rest is a path into the vehicle data: only non-empty parts."""
+    parts = key.split(".")
+    fixed = 3 if len(parts) > 3 and parts[0] == "vehicles" and parts[2] == "params" else len(parts)
+    for i, part in enumerate(parts):
+        if not (_KEY_PART_RE.fullmatch(part) if i < fixed else part.strip()):
+            return part
+    return None
+
+
+def dotted_key(w: Where, value) -> str:
+    """A dotted scenario key as ``--set``, ``--param``, ``--vary`` and ``[search.params]``
+    name it (``vehicles.0.speed_kmh``): non-empty parts, list indices >= 0
+    (``vehicles.-1`` is not a key); surrounding blanks are dropped."""
+    key = value.strip() if isinstance(value, str) else value
+    if not isinstance(key, str) or not key:
+        raise w.error(value, DOTTED_KEY_EXPECTED)
+    bad = _bad_key_part(key)
+    if bad is not None:
+        raise w.error(value, f"{DOTTED_KEY_EXPECTED}; {'an empty part' if not bad.strip() else repr(bad)} is neither")
+    return key
 
 
 def inside(w: Where, value: float, low: float, high: float, what: str) -> float:

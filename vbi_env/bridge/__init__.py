@@ -33,6 +33,37 @@ def check_bridge_config(cfg: dict, w=None) -> tuple[float, float] | None:
     return None
 
 
+def zero_effect(cfg: dict, kind: str, x: float, y: float) -> str | None:
+    """Why an effect of ``kind`` at ``(x, y)`` is zero under every load on the
+    bridge of a checked ``[bridge]`` table (its DAF would be undefined), else None:
+    a deflection on a rigid support (beam supports; plate support lines and point
+    supports), a beam moment at a pinned end.  Modal data: None (known once read)."""
+    import numpy as np
+
+    model = cfg.get("model", "beam")
+    if model == "beam":
+        spans = np.atleast_1d(np.asarray(cfg["spans"], dtype=float))
+        supports = np.concatenate([[0.0], np.cumsum(spans)])
+        tol = 1e-9 * supports[-1]
+        at = next((s for s in supports if abs(x - s) <= tol), None)
+        if kind == "deflection" and at is not None:
+            return f"the deflection on the support at x = {at:g} m is zero for every load"
+        if kind == "moment" and at is not None and at in (supports[0], supports[-1]):
+            return f"the moment at the pinned end x = {at:g} m is zero for every load"
+        return None
+    if model == "plate" and kind == "deflection":
+        length, width = float(cfg["length"]), float(cfg["width"])
+        tol = 1e-9 * max(length, width)
+        if min(abs(x), abs(x - length)) <= tol:
+            return f"the deflection on the support line x = {x:g} m is zero for every load"
+        if cfg.get("edges", "ends") == "all" and min(abs(y), abs(y - width)) <= tol:
+            return f"the deflection on the supported edge y = {y:g} m is zero for every load"
+        for p in cfg.get("point_supports", []):
+            if abs(x - float(p["x"])) <= tol and abs(y - float(p["y"])) <= tol:
+                return f"the deflection on the point support at ({x:g}, {y:g}) m is zero for every load"
+    return None
+
+
 def build_bridge(cfg: dict, base_dir=".") -> ModalBridge:
     """Build the bridge of a scenario's ``[bridge]`` table (file paths relative
     to ``base_dir``)."""

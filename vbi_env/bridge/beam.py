@@ -52,6 +52,7 @@ BEAM_KEYS = {
 MAX_MODES = 200                 # modes solved at most
 MAX_SPAN_M = 5000.0             # longer than any bridge span (a typo would make a crossing endless)
 MAX_ELEMENTS_PER_SPAN = 2000    # dense FE matrices: (2 n_nodes)^2 entries
+MAX_ELEMENTS = 4000             # in all spans: 4000 elements already take ~2.6 GB and a minute
 
 
 @dataclass(frozen=True)
@@ -345,6 +346,10 @@ def parse_beam_config(cfg: dict, w: Where | None = None) -> BeamConfig:
     b = Table(cfg, w or Where("bridge"), BEAM_KEYS)
     spans = b.numbers("spans", scalar_ok=True, gt=0.0, le=MAX_SPAN_M)
     per_span = b.integer("elements_per_span", 60, ge=1, le=MAX_ELEMENTS_PER_SPAN)
+    if len(spans) * per_span > MAX_ELEMENTS:
+        key = "elements_per_span" if "elements_per_span" in b else "spans"
+        raise b.where.at(key).error(b.get(key), f"at most {MAX_ELEMENTS} elements in all ({len(spans)} spans x "
+                                                f"{per_span} elements per span = {len(spans) * per_span})")
     n_free = 2 * (len(spans) * per_span + 1) - (len(spans) + 1)
     n_modes = b.integer("n_modes", 3, ge=1, le=min(n_free, MAX_MODES))
     return BeamConfig(

@@ -128,7 +128,12 @@ class ScatteredInterpolator:
     """Clough-Tocher (or linear) interpolation on scattered nodes."""
 
     def __init__(self, x: np.ndarray, y: np.ndarray, method: str, step: float):
-        self.triangulation = Delaunay(np.column_stack([x, y]))
+        from scipy.spatial import QhullError
+
+        try:
+            self.triangulation = Delaunay(np.column_stack([x, y]))
+        except QhullError as exc:      # degenerate nodes that ModalData.validate let through
+            raise ScenarioError(f"modal data: the nodes cannot be triangulated ({str(exc).splitlines()[0]})") from None
         self.cls = CloughTocher2DInterpolator if method == "cubic" else LinearNDInterpolator
         self.step = step
 
@@ -184,9 +189,15 @@ class ModalData:
     length: float | None = None
     width: float | None = None
     supports_x: tuple = ()
+    source: str = "modal data"              # names the file in messages
 
     def validate(self) -> "ModalData":
         """Check shapes and values; sort modes by frequency.  Raises ScenarioError."""
+        src = self.source
+        for name, ndim in (("x", 1), ("y", 1), ("mass", 1), ("frequencies_hz", 1), ("shapes", 2)):
+            shape = np.shape(getattr(self, name))
+            if len(shape) != ndim:
+                raise ScenarioError(f"{src}: {name} must be a {ndim}-D array, got shape {shape}")
         for name in ("x", "y", "mass", "frequencies_hz", "shapes", "modal_mass", "flexibility",
                      "effect_influence", "effect_modal", "length", "width", "supports_x"):
             if getattr(self, name) is not None:
@@ -210,7 +221,14 @@ class ModalData:
         ]
         for ok, message in checks:
             if not ok:
-                raise ScenarioError(f"modal data: {message}")
+                raise ScenarioError(f"{src}: {message}")
+        self._check_geometry()
+        if not np.sum(self.mass) > 0:
+            raise ScenarioError(f"{src}: the nodal masses are all zero: expected the deck's mass at the nodes (kg)")
+        flat = np.flatnonzero(~np.any(self.shapes != 0, axis=0))
+        if flat.size:
+            raise ScenarioError(f"{src}: shapes column {flat[0] + 1} ({self.frequencies_hz[flat[0]]:g} Hz) is zero at "
+                                "every node: expected a mode shape")
         order = np.argsort(self.frequencies_hz, kind="stable")
         self.frequencies_hz, self.shapes = self.frequencies_hz[order], self.shapes[:, order]
         if self.modal_mass is None:
@@ -219,9 +237,47 @@ class ModalData:
             self.modal_mass = self.modal_mass[order]
         if self.effect_modal is not None:
             self.effect_modal = self.effect_modal[:, order]
+        if not np.all(self.modal_mass > 0):
+            j = int(np.flatnonzero(~(self.modal_mass > 0))[0])
+            raise ScenarioError(f"{src}: mode {j + 1} ({self.frequencies_hz[j]:g} Hz) has modal mass "
+                                f"{self.modal_mass[j]:g} kg: expected > 0 (a shape that is zero at every node with mass)")
         self.length = float(self.length) if self.length is not None else float(self.x.max())
         self.width = float(self.width) if self.width is not None else float(self.y.max())
         return self
+
+    def _check_geometry(self) -> None:
+        """Nodes on the deck ``[0, length] x [0, width]``, distinct and spanning an area;
+        supports and effect records on the deck, effect names unique."""
+        src, x, y = self.source, np.asarray(self.x, float), np.asarray(self.y, float)
+        if x.size < 3:
+            raise ScenarioError(f"{src}: {x.size} nodes: expected at least 3 (nodes spanning the deck in x and y)")
+        for name, value in (("length", self.length), ("width", self.width)):
+            if value is not None and not (np.ndim(value) == 0 and float(value) > 0):
+                raise ScenarioError(f"{src}: {name} = {value!r}: expected a number > 0 (m)")
+        length = float(self.length) if self.length is not None else float(x.max())
+        width = float(self.width) if self.width is not None else float(y.max())
+        tol = 1e-6 * max(length, width, 1.0)
+        for name, c, hi in (("x", x, length), ("y", y, width)):
+            if c.min() < -tol or c.max() > hi + tol:
+                bad = c[np.argmax((c < -tol) | (c > hi + tol))]
+                raise ScenarioError(f"{src}: node {name} = {bad:g} m is off the deck: expected node coordinates in "
+                                    f"[0, {hi:g}] m (bridge frame, {'length' if name == 'x' else 'width'} {hi:g} m)")
+        pts = np.column_stack([x, y])
+        if np.unique(np.round(pts / tol), axis=0).shape[0] != x.size:
+            raise ScenarioError(f"{src}: two nodes share a position: expected distinct (x, y) nodes")
+        if np.linalg.matrix_rank(pts - pts.mean(axis=0), tol=tol) < 2:
+            raise ScenarioError(f"{src}: the nodes lie on one line: expected nodes spanning the deck in x and y")
+        for xs in np.atleast_1d(np.asarray(self.supports_x, float)):
+            if not -tol <= xs <= length + tol:
+                raise ScenarioError(f"{src}: supports_x = {xs:g} m: expected support lines on the deck, in [0, {length:g}] m")
+        names = [e.name for e in self.effects]
+        if len(set(names)) != len(names):
+            raise ScenarioError(f"{src}: effect names must be unique ({next(n for n in names if names.count(n) > 1)!r} "
+                                "is repeated)")
+        for e in self.effects:
+            if not (-tol <= e.x_m <= length + tol and -tol <= e.y_m <= width + tol):
+                raise ScenarioError(f"{src}: effect {e.name!r} at ({e.x_m:g}, {e.y_m:g}) m is off the deck "
+                                    f"[0, {length:g}] x [0, {width:g}] m")
 
 
 class ModalDataBridge(ModalBridge):
@@ -341,14 +397,19 @@ def _read_npz(path: pathlib.Path) -> ModalData:
         raise ScenarioError(f"modal data {path}: missing arrays {sorted(missing)}")
     effects = ()
     if "effect_kind" in z:
-        effects = _effect_records(z["effect_name"], z["effect_kind"], z["effect_x"], z["effect_y"])
+        records = {k: np.atleast_1d(z[k]) for k in ("effect_name", "effect_kind", "effect_x", "effect_y")}
+        sizes = {k: v.shape for k, v in records.items()}
+        if len({v.shape for v in records.values()}) != 1 or records["effect_kind"].ndim != 1:
+            raise ScenarioError(f"modal data {path}: effect_name, effect_kind, effect_x and effect_y need one value "
+                                f"per effect (shapes {sizes})")
+        effects = _effect_records(*records.values())
     scalar = {k: float(z[k]) for k in ("length", "width") if k in z}
     return ModalData(
         np.asarray(z["x"], float), np.asarray(z["y"], float), np.asarray(z["mass"], float),
         np.asarray(z["frequencies_hz"], float), np.asarray(z["shapes"], float),
         modal_mass=z.get("modal_mass"), flexibility=z.get("flexibility"), effects=effects,
         effect_influence=z.get("effect_influence"), effect_modal=z.get("effect_modal"),
-        supports_x=tuple(np.atleast_1d(z.get("supports_x", ()))), **scalar)
+        supports_x=tuple(np.atleast_1d(z.get("supports_x", ()))), source=f"modal data {path}", **scalar)
 
 
 def _effect_records(names, kinds, xs, ys) -> tuple:
@@ -388,7 +449,7 @@ def _read_csv_set(folder: pathlib.Path) -> ModalData:
     hm, vm = _read_table(modes)
     _, shapes = _read_table(folder / "shapes.csv")
     data = ModalData(x, y, mass, _column(modes, hm, vm, "frequency_hz"), shapes,
-                     modal_mass=_column(modes, hm, vm, "modal_mass", required=False))
+                     modal_mass=_column(modes, hm, vm, "modal_mass", required=False), source=f"modal data {folder}")
     if (folder / "flexibility.csv").exists():
         data.flexibility = _read_table(folder / "flexibility.csv")[1]
     if (folder / "effects.csv").exists():

@@ -295,6 +295,7 @@ def damping_array(damping_ratio, n_modes: int) -> np.ndarray:
 
 # ============================================================ scenario input
 MAX_MESH_PER_AXIS = 1000     # elements along x or y (beyond, the sparse eigensolve runs for hours)
+MAX_MESH_ELEMENTS = 50_000   # in all (360 x 64 = 23,000 take ~1.2 GB; 1000 x 1000 would need tens of GB)
 
 
 def _on_deck(t: Table, geom: dict) -> tuple[float, float]:
@@ -321,6 +322,9 @@ def parse_plate_config(cfg: dict, w: Where | None = None) -> tuple[PlateGeometry
     geom = {k: b.number(k, gt=0.0) for k in ("length", "width", "thickness", "E", "density")}
     nu = b.number("nu", ge=0.0, lt=0.5)
     mesh = b.integers("mesh", (45, 8), length=2, ge=1, le=MAX_MESH_PER_AXIS)
+    if mesh[0] * mesh[1] > MAX_MESH_ELEMENTS:
+        raise b.where.at("mesh").error(b.get("mesh"), f"at most {MAX_MESH_ELEMENTS} elements in all "
+                                                      f"({mesh[0]} x {mesh[1]} = {mesh[0] * mesh[1]})")
     edges = b.choice("edges", EDGE_KINDS, "ends")
     theory = b.choice("plate_theory", PLATE_THEORIES, "kirchhoff")
     columns = tuple(_parse_column(c, geom) for c in b.tables("columns", COLUMN_KEYS))

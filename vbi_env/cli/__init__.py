@@ -143,7 +143,12 @@ def main(argv=None) -> int:
     if status is not None:
         return status
     if getattr(args, "json", False):
-        print(strict_json(out))
+        try:
+            print(strict_json(out), flush=True)
+        except BrokenPipeError:         # the reader went away (``vbi run ... --json | head``): no traceback
+            import os
+
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     code = out.get("_exit", 0) if isinstance(out, dict) else 0
     return int(code)
 

@@ -7,7 +7,7 @@
     class = "B"               # required, ISO 8608 class "A".."H"
     seed = 7                  # int >= 0, default 0
     tracks = "coherent"       # "coherent" (default) | "identical" | "independent"
-    n_waves = 200             # cosines per track, default 200
+    n_waves = 200             # cosines per track, default 200, at most 100000
     track_spacing = 1.8       # m, track distance of the coherence model, default 1.8
     band = [0.01, 10.0]       # cycles/m, default [0.01, 10]
     # any profile:
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from ..validation import Table, Where
 from .base import RoadProfile
 from .envelopment import MAX_ENVELOPMENT_M, EnvelopedRoad, envelop
-from .iso8608 import CLASS_GD_N0_M3, TRACK_MODES, ISO8608Road
+from .iso8608 import CLASS_GD_N0_M3, MAX_N_WAVES, TRACK_MODES, ISO8608Road
 from .profiles import Bump, BumpRoad, CSVRoad, SmoothRoad
 
 __all__ = ["RoadProfile", "SmoothRoad", "Bump", "BumpRoad", "CSVRoad", "ISO8608Road", "EnvelopedRoad", "RoadSpec",
@@ -69,7 +69,7 @@ def _check_keys(road: Table, profile: str) -> None:
 
 def _iso_options(road: Table) -> dict:
     return dict(road_class=road.choice("class", tuple(CLASS_GD_N0_M3)), seed=road.integer("seed", 0, ge=0),
-                tracks=road.choice("tracks", TRACK_MODES, "coherent"), n_waves=road.integer("n_waves", 200, ge=1),
+                tracks=road.choice("tracks", TRACK_MODES, "coherent"), n_waves=road.integer("n_waves", 200, ge=1, le=MAX_N_WAVES),
                 band_cpm=road.numbers("band", (0.01, 10.0), length=2, gt=0.0),
                 track_spacing_m=road.number("track_spacing", 1.8, ge=0.0))
 

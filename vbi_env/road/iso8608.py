@@ -102,6 +102,7 @@ CLASS_GD_N0_M3 = {c: 16e-6 * 4**i for i, c in enumerate("ABCDEFGH")}
 """ISO 8608 class -> geometric mean G_d(n0) (m^3): A 16e-6, B 64e-6, ... H 262144e-6."""
 
 TRACK_MODES = ("identical", "independent", "coherent")
+MAX_N_WAVES = 100_000     # cosines per track (200 is typical; 1e9 would need tens of GB)
 
 _N_TERMS = 32          # Taylor terms for |w h| <= pi: pi^32 / 32! ~ 3e-20
 _BLOCK = 32            # nodes per block of the node sums
@@ -416,7 +417,7 @@ class ISO8608Road(RoadProfile):
         w = Where("road")
         choice(w.at("class"), road_class, tuple(CLASS_GD_N0_M3))
         choice(w.at("tracks"), tracks, TRACK_MODES)
-        integer(w.at("n_waves"), n_waves, ge=1)
+        integer(w.at("n_waves"), n_waves, ge=1, le=MAX_N_WAVES)
         integer(w.at("seed"), seed, ge=0)
         n_min, n_max = numbers(w.at("band"), list(band_cpm), length=2, gt=0.0)
         if not n_min < n_max:

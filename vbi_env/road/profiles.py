@@ -158,7 +158,7 @@ class CSVRoad(RoadProfile):
         """Read a CSV file with the header ``x,r_left,r_right`` (m)."""
         path = pathlib.Path(path)
         try:
-            with open(path, newline="") as fh:
+            with open(path, newline="", encoding="utf-8-sig") as fh:     # a leading BOM (spreadsheets) is dropped
                 rows = list(csv.reader(fh))
         except FileNotFoundError:
             raise ScenarioError(f"road profile file not found: {path}") from None

@@ -57,13 +57,21 @@ class SearchSpace:
             keys = tuple(p.key for p in sc.search.params)
             low = np.array([p.low for p in sc.search.params], float)
             high = np.array([p.high for p in sc.search.params], float)
-            for k in keys:      # fail early on a key the scenario lacks
+            for i, k in enumerate(keys):      # fail early on a key the scenario lacks
+                at = sc.origins.locate(f"search.params.{i}.key")
+                at = f"{at}: " if at else ""
                 if not k.startswith("search."):
                     try:
                         get_key(sc.raw, k)
                     except ScenarioError:
                         if not (k.startswith("vehicles.") and k.endswith((".speed_kmh", ".entry_time"))):
-                            raise ScenarioError(f"search.params key {k!r} is not in the scenario") from None
+                            raise ScenarioError(f"{at}search.params.{i}.key = {k!r} is not in the scenario") from None
+                for end, x in (("low", low[i]), ("high", high[i])):     # ... or a bound it rejects
+                    try:
+                        with_overrides(sc, {k: float(x)})
+                    except ScenarioError as exc:
+                        raise ScenarioError(f"{at}search.params.{i}.{end} = {float(x):g} for {k}: "
+                                            f"the scenario rejects it: {exc}") from None
         else:
             keys, low, high = [], [], []
             for i, m in enumerate(vehicle_models(sc)):

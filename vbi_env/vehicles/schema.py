@@ -15,6 +15,11 @@ from ..errors import ScenarioError
 from ..validation import Origins, Table, check_keys, where
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9_-]+$")
+#: |xi| (m) of an axle or a hinge point from its module's CG, |eta| (m) of a wheel and the
+#: solid-axle tracks: far beyond any road vehicle (a typo such as 1e6 would make the pitch
+#: stiffness, and so the stable time step, absurd)
+MAX_OFFSET_M = 50.0
+MAX_LATERAL_M = 5.0
 
 
 def _get_name(t: Table, key: str) -> str:
@@ -193,7 +198,8 @@ def _parse_sets(top: Table, key: str, allowed: set, build) -> dict:
 
 
 def _suspension(t: Table) -> SuspensionSpec:
-    return SuspensionSpec(*(t.number(k, ge=0.0) for k in ("k_s", "c_s", "F_pull", "F_comp")))
+    # k_s > 0: a spring without stiffness leaves its module without support (a 0 Hz mechanism)
+    return SuspensionSpec(t.number("k_s", gt=0.0), *(t.number(k, ge=0.0) for k in ("c_s", "F_pull", "F_comp")))
 
 
 def _tyre(t: Table) -> TyreSpec:
@@ -217,7 +223,7 @@ def _wheel_etas(t: Table) -> tuple:
     eta = t.get("eta")
     if eta is None:
         raise t.where.at("eta").missing("a number or a list of numbers")
-    etas = sorted(t.numbers("eta", scalar_ok=True), reverse=True)
+    etas = sorted(t.numbers("eta", scalar_ok=True, ge=-MAX_LATERAL_M, le=MAX_LATERAL_M), reverse=True)
     if len(set(etas)) != len(etas):
         raise t.where.at("eta").error(eta, "distinct lateral offsets (two wheels at the same offset)")
     return tuple(etas)
@@ -228,7 +234,9 @@ def _axle(t: Table, susp: dict, tyres: dict) -> dict:
     kind = t.choice("kind", tuple(_AXLE_KEYS))
     check_keys(t.where, t.data, _AXLE_KEYS[kind])
     if kind == "solid":
-        w1, w2 = t.number("spring_track", ge=0.0), t.number("tyre_track", ge=0.0)
+        # > 0: at zero track the two springs (tyres) coincide and the axle's roll has no stiffness
+        w1 = t.number("spring_track", gt=0.0, le=2 * MAX_LATERAL_M)
+        w2 = t.number("tyre_track", gt=0.0, le=2 * MAX_LATERAL_M)
         spring_eta, tyre_eta = (w1 / 2, -w1 / 2), (w2 / 2, -w2 / 2)
         roll = t.number("roll_inertia", gt=0.0)
     else:
@@ -236,7 +244,7 @@ def _axle(t: Table, susp: dict, tyres: dict) -> dict:
         roll = 0.0
     return dict(
         kind=kind,
-        xi_m=t.number("xi"),
+        xi_m=t.number("xi", ge=-MAX_OFFSET_M, le=MAX_OFFSET_M),
         mass_kg=t.number("mass", gt=0.0),
         roll_inertia_kgm2=roll,
         spring_eta_m=spring_eta,
@@ -282,7 +290,8 @@ def _hinges(top: Table, index: dict) -> tuple:
             raise t.where.problem(f"joins module {t.data['front']!r} to itself")
         hinges.append(HingeSpec(
             name=t.string("name", f"{t.data['front']}-{t.data['rear']}"),
-            front=front, rear=rear, xi_front_m=t.number("xi_front"), xi_rear_m=t.number("xi_rear"),
+            front=front, rear=rear, xi_front_m=t.number("xi_front", ge=-MAX_OFFSET_M, le=MAX_OFFSET_M),
+            xi_rear_m=t.number("xi_rear", ge=-MAX_OFFSET_M, le=MAX_OFFSET_M),
             height_m=t.number("height", 0.0, ge=0.0),
         ))
     return tuple(hinges)
