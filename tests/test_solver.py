@@ -11,6 +11,7 @@ from vbi_env.coupling.kernels import LANES, tanh
 from vbi_env.coupling.system import RESIDUAL_FORCE_TOLERANCE, set_acceleration, travel_state
 from vbi_env.scenario import with_overrides
 from vbi_env.simulation import assemble, run_system
+from vbi_env.solver.fixed_step import worker_queues
 
 BEAM = "scenarios/asvej_beam_scania_goldhofer.toml"
 
@@ -32,6 +33,36 @@ def test_member_result_does_not_depend_on_its_batch(beam):
     for a, b in zip(alone.effects, mine.effects):
         assert a["dynamic_extreme"] == b["dynamic_extreme"] and a["static_extreme"] == b["static_extreme"]
     assert alone.wheel_force_max_N == mine.wheel_force_max_N
+
+
+def test_lanes_refilled_from_the_queue_give_the_lone_results(beam):
+    """More members than lanes per core, of very different lengths (speeds 25-88 km/h): lanes hand
+    finished members back and take the next one mid-run; every member's extremes and its whole
+    history equal its lone run bit for bit."""
+    members = [with_overrides(beam, {"vehicles.0.speed_kmh": 25 + 1.8 * k, "vehicles.1.speed_kmh": 60 - 1.1 * k})
+               for k in range(2 * LANES + 4)]
+    batch = vbi_env.simulate_batch(members, record_history=True)
+    for k in (0, 5, LANES + 3, len(members) - 1):
+        alone = vbi_env.simulate(members[k], record_history=True)
+        for a, b in zip(alone.effects, batch[k].effects):
+            assert a["dynamic_extreme"] == b["dynamic_extreme"] and a["static_extreme"] == b["static_extreme"]
+        assert np.array_equal(alone.history["time_s"], batch[k].history["time_s"])
+        assert np.array_equal(alone.history["wheel_force_N"], batch[k].history["wheel_force_N"])
+
+
+@pytest.mark.parametrize("workers", [1, 2, 3])
+def test_worker_queues_deal_every_member_once_longest_first(workers):
+    """LPT scheduling: every member in exactly one queue, each queue longest first, and the most
+    loaded queue exceeds the mean load by less than the longest member (Graham's bound)."""
+    steps = np.random.default_rng(workers).integers(0, 5000, size=37)
+    queue, start = worker_queues(steps, workers)
+    assert sorted(queue.tolist()) == list(range(37)) and start[0] == 0 and start[-1] == 37
+    loads = []
+    for k in range(workers):
+        q = steps[queue[start[k]:start[k + 1]]]
+        assert np.all(np.diff(q) <= 0)
+        loads.append(q.sum())
+    assert max(loads) - np.mean(loads) < steps.max()
 
 
 def test_tanh_matches_libm_to_round_off():

@@ -1,12 +1,14 @@
 """Fixed-step classical Runge-Kutta (RK4) integration of a whole batch.
 
-The batch is cut into blocks of at most :data:`~vbi_env.coupling.kernels.LANES`
-members (:func:`block_width`: one block per core at least); ``numba.prange``
-spreads the blocks over the cores and, inside a block, every loop runs over
-the members (SIMD).  A block is integrated in structure-of-arrays form
-(state ``(n, width)``); members that have finished
-(or diverged, or pad the last block) are frozen by a mask, so a member's
-result never depends on which other members share its batch.
+The members are dealt to one queue per core (:func:`worker_queues`: longest
+first to the least loaded queue), and each core integrates its queue through
+one block of at most :data:`~vbi_env.coupling.kernels.LANES` lanes
+(:func:`block_width`); inside a block every loop runs over the lanes (SIMD).
+A block is integrated in structure-of-arrays form (state ``(n, width)``); a
+lane whose member has finished hands it back and takes the next member of
+its queue, and lanes without a member (or with a diverged one) are frozen by
+a mask, so a member's result never depends on which other members share its
+batch, its block or its lane.
 
 The stepper (:func:`rk4_step`) is separate from the right-hand side
 (:func:`vbi_env.coupling.kernels.rhs`), as in scipy's ``rk_step``.  While
@@ -229,39 +231,86 @@ def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lane
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, b0, wk, lanes, order):
-    """Integrate members ``order[b0 .. b0 + W - 1]`` (W = the block width of
-    ``wk``; positions past the batch are padding)."""
-    B, n = y.shape
+def _load_lane(l, b, y, t, n_steps, steps_left, mon, members, yb, tl, todo, done, healthy):
+    """Put member ``b`` into lane ``l`` of a block: its state, time and the steps it takes in this call."""
+    members[l] = b
+    tl[l] = t[b]
+    for i in range(y.shape[1]):
+        yb[i, l] = y[b, i]
+    healthy[l] = mon.diverged_at[b] != mon.diverged_at[b]          # NaN: healthy
+    todo[l] = min(n_steps, steps_left[b]) if healthy[l] else 0
+    done[l] = 0
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, queue, wk, lanes):
+    """Integrate the members ``queue`` (in that order) through one block of W
+    lanes (W = the block width of ``wk``).
+
+    A lane whose member has taken its steps hands it back (state, time, steps
+    left; observed once more at its final state if ``observe_end``) and takes
+    the next member of the queue, so lanes idle only at the queue's tail, not
+    while the longest member of a fixed block finishes.  A lane's arithmetic
+    depends on its own member only, so neither the lane nor the order changes
+    a result."""
+    n = y.shape[1]
     W = wk.k1.shape[1]
+    n_q = queue.shape[0]
     members = np.empty(W, dtype=np.int64)
     todo = np.zeros(W, dtype=np.int64)
-    live = np.zeros(W, dtype=np.bool_)
+    done = np.zeros(W, dtype=np.int64)
+    busy = np.zeros(W, dtype=np.bool_)          # the lane holds a member not yet handed back
+    healthy = np.zeros(W, dtype=np.bool_)
+    active = np.zeros(W, dtype=np.bool_)
+    ending = np.zeros(W, dtype=np.bool_)
     tl = np.empty(W)
     th = np.empty(W)
     t1 = np.empty(W)
     yb = np.empty((n, W))
-    for l in range(W):
-        b = order[min(b0 + l, B - 1)]
-        members[l] = b
-        real = b0 + l < B
-        live[l] = real and mon.diverged_at[b] != mon.diverged_at[b]     # NaN: healthy
-        todo[l] = min(n_steps, steps_left[b]) if live[l] else 0
-        tl[l] = t[b]
-        for i in range(n):
-            yb[i, l] = y[b, i]
-    steps = 0
-    for l in range(W):
-        steps = max(steps, todo[l])
-    if steps == 0 and not observe_end:
+    if n_q == 0:
         return
-    active = np.zeros(W, dtype=np.bool_)
+    for l in range(W):                          # idle lanes carry a copy of the first member, never handed back
+        _load_lane(l, queue[0], y, t, n_steps, steps_left, mon, members, yb, tl, todo, done, healthy)
     tp0, tph, tp1 = wk.tp0, wk.tph, wk.tp1
-    time_part(tl, members, S, K, tp0, wk.s_v, wk.v_v, lanes, True)
-    done = np.zeros(W, dtype=np.int64)
-    for step in range(steps):
+    next_q = 0
+    while True:
+        loaded = False
         for l in range(W):
-            active[l] = step < todo[l]
+            if not busy[l] and next_q < n_q:
+                _load_lane(l, queue[next_q], y, t, n_steps, steps_left, mon, members, yb, tl, todo, done, healthy)
+                busy[l] = True
+                next_q += 1
+                loaded = True
+        if loaded:
+            time_part(tl, members, S, K, tp0, wk.s_v, wk.v_v, lanes, True)
+        n_ending = 0
+        n_busy = 0
+        for l in range(W):
+            ending[l] = busy[l] and done[l] >= todo[l]
+            n_ending += 1 if ending[l] else 0
+            n_busy += 1 if busy[l] else 0
+        if n_ending > 0:
+            if observe_end:
+                for l in range(W):
+                    active[l] = ending[l] and healthy[l]
+                rhs(yb, wk.k1, S, tp0, wk.sw, lanes, True)
+                _observe(tl, yb, members, active, S, K, tp0, wk.sw.force_N, wk.dyn, wk.st, mon, hist, record,
+                         lanes)
+            for l in range(W):
+                if ending[l]:
+                    b = members[l]
+                    t[b] = tl[l]
+                    steps_left[b] -= done[l]
+                    for i in range(n):
+                        y[b, i] = yb[i, l]
+                    busy[l] = False
+            if next_q < n_q:
+                continue                        # refill the freed lanes first
+            n_busy -= n_ending
+        if n_busy == 0:
+            return
+        for l in range(W):
+            active[l] = busy[l] and done[l] < todo[l]
             th[l] = tl[l] + 0.5 * dt
             t1[l] = tl[l] + dt
         rhs(yb, wk.k1, S, tp0, wk.sw, lanes, True)
@@ -279,35 +328,23 @@ def _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
                         bad = True
                 if bad:
                     mon.diverged_at[members[l]] = tl[l]
-                    todo[l] = 0
-                    live[l] = False
+                    healthy[l] = False
+                    todo[l] = done[l]
         tp0, tp1 = tp1, tp0
-    if observe_end:
-        # lanes that stopped early keep their time: their tp0 is stale
-        time_part(tl, members, S, K, tp0, wk.s_v, wk.v_v, lanes, True)
-        rhs(yb, wk.k1, S, tp0, wk.sw, lanes, True)
-        _observe(tl, yb, members, live, S, K, tp0, wk.sw.force_N, wk.dyn, wk.st, mon, hist, record, lanes)
-    for l in range(W):
-        if b0 + l < B:
-            b = members[l]
-            t[b] = tl[l]
-            steps_left[b] -= done[l]
-            for i in range(n):
-                y[b, i] = yb[i, l]
 
 
 @nb.njit(parallel=True, cache=True, error_model="numpy")
 def _advance(y, t, n_steps, steps_left, dt, vehicle, bridge, effect, options, K, mon, hist, record, observe_end,
-             lanes, width, order):
+             lanes, width, queue, queue_start):
     # the table groups come in flat: numba's parallel loop cannot take a
     # tuple of tuples of arrays as an argument, so the body regroups them
-    B, n = y.shape
-    n_blocks = (B + width - 1) // width
+    n = y.shape[1]
     ne = effect.modal.shape[0]
-    for k in nb.prange(n_blocks):
+    for k in nb.prange(queue_start.shape[0] - 1):
         S = Tables(vehicle, bridge, effect, options)
         wk = _block_work(S, n, ne, width)
-        _integrate_block(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, k * width, wk, lanes, order)
+        _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end,
+                         queue[queue_start[k]:queue_start[k + 1]], wk, lanes)
 
 
 def block_width(batch: int, threads: int) -> int:
@@ -317,6 +354,24 @@ def block_width(batch: int, threads: int) -> int:
     if batch <= 1:
         return 1
     return int(max(2, min(LANES, -(-batch // max(threads, 1)))))
+
+
+def worker_queues(steps: np.ndarray, workers: int) -> tuple[np.ndarray, np.ndarray]:
+    """Members of a batch dealt to ``workers`` queues, the longest first to the
+    least loaded queue (LPT scheduling on the steps each member takes, ``steps``
+    (B,)), each queue longest first; returns ``(queue, queue_start)``: queue k is
+    ``queue[queue_start[k]:queue_start[k + 1]]``."""
+    order = np.argsort(-np.asarray(steps, np.int64), kind="stable")
+    load = np.zeros(workers, np.int64)
+    owner = np.empty(order.shape[0], np.int64)
+    for i, b in enumerate(order):
+        k = int(np.argmin(load))
+        owner[i] = k
+        load[k] += max(int(steps[b]), 1)
+    by_worker = np.argsort(owner, kind="stable")                  # keeps longest-first within a queue
+    queue = order[by_worker].astype(np.int64)
+    queue_start = np.concatenate([[0], np.cumsum(np.bincount(owner, minlength=workers))]).astype(np.int64)
+    return queue, queue_start
 
 
 def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.ndarray, monitor: Monitor,
@@ -344,9 +399,11 @@ def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.n
     else:
         record = True
     S = system.tables
-    width = block_width(y.shape[0], nb.get_num_threads())
-    # members of similar length share a block, so few lanes idle while the longest finishes
-    order = np.argsort(np.minimum(steps_left, int(n_steps)), kind="stable").astype(np.int64)
+    B = y.shape[0]
+    threads = nb.get_num_threads()
+    width = block_width(B, threads)
+    # one queue per core, balanced on the steps to take; a block's lanes refill from its queue
+    queue, queue_start = worker_queues(np.minimum(steps_left, int(n_steps)), min(threads, -(-B // width)))
     _advance(y, t, int(n_steps), steps_left, float(system.dt_s), S.vehicle, S.bridge, S.effect, S.options,
              system.kin, monitor.arrays(), history.arrays(), record, observe_end,
-             lanes_of(1 if width == 1 else 2), width, order)
+             lanes_of(1 if width == 1 else 2), width, queue, queue_start)
