@@ -162,6 +162,7 @@ class StageWork(NamedTuple):
     force_N: np.ndarray         # (nw, W) wheel forces of the last evaluation
     force0_N: np.ndarray        # (nw, W) without the residual deflection
     g: np.ndarray               # (M, W) residual coordinates
+    g_next: np.ndarray          # (M, W) those of the next fixed-point sweep
     ures_m: np.ndarray          # (nw, W) residual deflection under each wheel, solved once per step
     scratch: np.ndarray         # (2, W) lane accumulators
     wheels_on: np.ndarray       # (nw,) int, wheels on the deck in some lane
@@ -187,7 +188,7 @@ def make_stage_work(S, lanes):
     nq = S.vehicle.minv.shape[0]
     nr = S.bridge.psi.shape[2]
     ns = S.vehicle.bs_idx.shape[0]
-    return StageWork(np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nr, lanes)),
+    return StageWork(np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nr, lanes)), np.zeros((nr, lanes)),
                      np.zeros((nw, lanes)), np.zeros((2, lanes)), np.zeros(nw, dtype=np.int64),
                      np.zeros((max(nq, 1), lanes)), np.zeros((ns, lanes)), np.zeros((ns, lanes)))
 
@@ -313,6 +314,23 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
 
 
 # ------------------------------------------------------------ wheel forces
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def _residual_coordinates(act, n_act, psi, F, psi_sign, g, W):
+    """``g_m = s_m sum_w psi_m(x_w) F_w`` over the wheels ``act[:n_act]`` into ``g`` (M, W)."""
+    nr = g.shape[0]
+    for m in range(nr):
+        for l in range(W):
+            g[m, l] = 0.0
+    for a in range(n_act):
+        w = act[a]
+        for m in range(nr):
+            for l in range(W):
+                g[m, l] += psi[w, m, l] * F[w, l]
+    for m in range(nr):
+        for l in range(W):
+            g[m, l] *= psi_sign[m]
+
+
 @nb.njit(cache=True, error_model="numpy", fastmath=FAST)
 def wheel_forces(y, S, tp, sw, lanes, solve_residual):
     """Wheel forces of the block (into ``sw.force_N``) at states ``y`` (n, W).
@@ -383,18 +401,16 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
             n_act += 1
     if n_act == 0:
         return
+    # sweep k's back-substitution and sweep k + 1's accumulation in one pass over the wheels
+    # (each wheel's psi read once per sweep, not twice; the same operations in the same order)
+    _residual_coordinates(act, n_act, psi, F, psi_sign, g, W)
+    g_next = sw.g_next
     for it in range(O.n_iter):
-        for m in range(nr):
-            for l in range(W):
-                g[m, l] = 0.0
-        for a in range(n_act):
-            w = act[a]
+        more = it + 1 < O.n_iter
+        if more:
             for m in range(nr):
                 for l in range(W):
-                    g[m, l] += psi[w, m, l] * F[w, l]
-        for m in range(nr):
-            for l in range(W):
-                g[m, l] *= psi_sign[m]
+                    g_next[m, l] = 0.0
         for a in range(n_act):
             w = act[a]
             for l in range(W):
@@ -406,6 +422,14 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
                 ures[w, l] = u[l]
                 f = F0[w, l] - kt[w] * u[l]
                 F[w, l] = max(f, 0.0) if unilateral else f
+            if more:
+                for m in range(nr):
+                    for l in range(W):
+                        g_next[m, l] += psi[w, m, l] * F[w, l]
+        if more:
+            for m in range(nr):
+                for l in range(W):
+                    g[m, l] = g_next[m, l] * psi_sign[m]
 
 
 # ----------------------------------------------------------- right-hand side
