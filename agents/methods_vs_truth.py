@@ -210,13 +210,15 @@ def main(argv=None):
     p.add_argument("--extra2", action="store_true", help="run EXTRA2_PLAN (ppo, sac, seeds 5-9) instead of PLAN")
     p.add_argument("--fill", nargs="*", metavar="METHOD", default=None,
                    help="run every missing (method, budget, seed) for seeds 0-9, for these methods (all if none given)")
+    p.add_argument("--seeds", type=int, nargs="*", default=list(range(10)),
+                   help="seeds --fill completes (default 0-9; disjoint sets let two processes share the work)")
     p.add_argument("--figure", default="docs/methods_vs_truth.png")
     a = p.parse_args(argv)
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     if not a.summarize_only:
         if a.fill is not None:
-            plan = missing_plan(out, tuple(a.fill) or METHODS)
+            plan = missing_plan(out, tuple(a.fill) or METHODS, a.seeds)
             print(f"{len(plan)} runs missing: " + ", ".join(f"{m} b{b} s{s[0]}" for m, b, s in plan), flush=True)
         else:
             plan = EXTRA2_PLAN if a.extra2 else EXTRA_PLAN if a.extra else PLAN
