@@ -162,7 +162,7 @@ class StageWork(NamedTuple):
     force_N: np.ndarray         # (nw, W) wheel forces of the last evaluation
     force0_N: np.ndarray        # (nw, W) without the residual deflection
     g: np.ndarray               # (M, W) residual coordinates
-    g_next: np.ndarray          # (M, W) those of the next fixed-point sweep
+    g_sum: np.ndarray           # (M, W) their unsigned sums sum_w psi_m F_w, built during a sweep
     ures_m: np.ndarray          # (nw, W) residual deflection under each wheel, solved once per step
     scratch: np.ndarray         # (2, W) lane accumulators
     wheels_on: np.ndarray       # (nw,) int, wheels on the deck in some lane
@@ -315,20 +315,11 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
 
 # ------------------------------------------------------------ wheel forces
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
-def _residual_coordinates(act, n_act, psi, F, psi_sign, g, W):
-    """``g_m = s_m sum_w psi_m(x_w) F_w`` over the wheels ``act[:n_act]`` into ``g`` (M, W)."""
-    nr = g.shape[0]
-    for m in range(nr):
+def _add_wheel(acc, psi, F, w, W):
+    """``acc_m += psi_m(x_w) F_w`` for wheel ``w`` (acc (M, W))."""
+    for m in range(acc.shape[0]):
         for l in range(W):
-            g[m, l] = 0.0
-    for a in range(n_act):
-        w = act[a]
-        for m in range(nr):
-            for l in range(W):
-                g[m, l] += psi[w, m, l] * F[w, l]
-    for m in range(nr):
-        for l in range(W):
-            g[m, l] *= psi_sign[m]
+            acc[m, l] += psi[w, m, l] * F[w, l]
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=FAST)
@@ -401,16 +392,19 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
             n_act += 1
     if n_act == 0:
         return
-    # sweep k's back-substitution and sweep k + 1's accumulation in one pass over the wheels
-    # (each wheel's psi read once per sweep, not twice; the same operations in the same order)
-    _residual_coordinates(act, n_act, psi, F, psi_sign, g, W)
-    g_next = sw.g_next
+    # the residual coordinates g_m = s_m sum_w psi_m(x_w) F_w; sweep k's back-substitution and
+    # sweep k + 1's sums in one pass over the wheels (each wheel's psi read once per sweep)
+    acc = sw.g_sum
+    acc[:, :] = 0.0
+    for a in range(n_act):
+        _add_wheel(acc, psi, F, act[a], W)
     for it in range(O.n_iter):
         more = it + 1 < O.n_iter
+        for m in range(nr):
+            for l in range(W):
+                g[m, l] = acc[m, l] * psi_sign[m]
         if more:
-            for m in range(nr):
-                for l in range(W):
-                    g_next[m, l] = 0.0
+            acc[:, :] = 0.0
         for a in range(n_act):
             w = act[a]
             for l in range(W):
@@ -423,13 +417,7 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
                 f = F0[w, l] - kt[w] * u[l]
                 F[w, l] = max(f, 0.0) if unilateral else f
             if more:
-                for m in range(nr):
-                    for l in range(W):
-                        g_next[m, l] += psi[w, m, l] * F[w, l]
-        if more:
-            for m in range(nr):
-                for l in range(W):
-                    g[m, l] = g_next[m, l] * psi_sign[m]
+                _add_wheel(acc, psi, F, w, W)
 
 
 # ----------------------------------------------------------- right-hand side
