@@ -9,10 +9,12 @@ its line in the file; bad values raise :class:`~vbi_env.errors.ScenarioError`.
 from __future__ import annotations
 
 import copy
+import os
 import pathlib
 import re
 import tomllib
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from .bridge import check_bridge_config, zero_effect
@@ -23,7 +25,8 @@ from .io import atomic_write_text
 from .road import parse_road
 from .vehicles.simple import BUILDERS as SIMPLE_VEHICLES, build_simple
 from .tomlio import read_toml
-from .validation import NO_ORIGINS, Origins, Table, Where, choice, dotted_key, inside, mapping, speed_profile
+from .validation import (DOTTED_KEY_EXPECTED, NO_ORIGINS, Origins, Table, Where, choice, dotted_key, inside, mapping,
+                         short_repr, speed_profile)
 
 TOP_KEYS = {"name", "free_vibration", "bridge", "road", "solver", "vehicles", "search", "effects", "description"}
 SOLVER_KEYS = {"dt", "contact", "friction", "friction_velocity", "n_iter"}
@@ -230,11 +233,22 @@ def with_overrides(sc: "Scenario", overrides: dict) -> "Scenario":
                               origins=sc.origins.overridden(overrides or {}, label="override"))
 
 
+def check_overrides(overrides) -> dict:
+    """``overrides`` as a dict (None: empty): a mapping with string keys, else TypeError naming it."""
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise TypeError(f"overrides = {short_repr(overrides)}: expected a dict of dotted keys "
+                        "(e.g. {'vehicles.0.speed_kmh': 80.0}) or None")
+    for key in overrides or {}:
+        if not isinstance(key, str) or not key.strip():
+            raise TypeError(f"overrides key {short_repr(key)}: expected {DOTTED_KEY_EXPECTED}")
+    return dict(overrides or {})
+
+
 def apply_overrides(raw: dict, overrides: dict) -> None:
     """Apply dotted-key overrides in place.  Setting one of a vehicle's
     ``speed_kmh`` / ``speed_mps`` drops the other, and so does setting one of
     ``entry_time`` / ``gap_m``; a value of None deletes the key."""
-    for key, value in (overrides or {}).items():
+    for key, value in check_overrides(overrides).items():
         set_key(raw, key, value)
         head, _, last = key.rpartition(".")
         if value is not None and re.fullmatch(r"vehicles\.\d+", head) and last in _EXCLUSIVE:
@@ -258,6 +272,9 @@ def _drop_none(node):
 def load_scenario(path, overrides: dict | None = None) -> Scenario:
     """Read and validate a scenario TOML file (paths inside are relative to
     its folder); ``overrides`` maps dotted keys to values (as ``--set``)."""
+    if not isinstance(path, (str, os.PathLike)) or not str(path):
+        raise TypeError(f"scenario = {short_repr(path)}: expected the path of a scenario TOML file "
+                        "(str or os.PathLike) or a vbi_env.Scenario")
     path = pathlib.Path(path)
     raw, text = read_toml(path, "scenario file")
     apply_overrides(raw, overrides)

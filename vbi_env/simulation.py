@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from collections.abc import Iterable, MutableMapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,7 +20,7 @@ from .errors import DivergenceError, ScenarioError
 from .road import build_road
 from .scenario import Scenario, warn_speed
 from .solver.fixed_step import History, Monitor, advance
-from .validation import Where
+from .validation import Where, short_repr as _short_repr
 from .vehicles import load_vehicle
 
 
@@ -365,9 +366,26 @@ def shared_bridge(sc: Scenario):
     return bridges[key]
 
 
+def _check_scenario(name: str, sc) -> Scenario:
+    if not isinstance(sc, Scenario):
+        raise TypeError(f"{name} = {_short_repr(sc)}: expected a vbi_env.Scenario "
+                        "(read a file with vbi_env.load_scenario(path))")
+    return sc
+
+
+def _check_bridge(name: str, bridge):
+    from .bridge import ModalBridge
+
+    if bridge is not None and not isinstance(bridge, ModalBridge):
+        raise TypeError(f"{name} = {_short_repr(bridge)}: expected a built bridge (vbi_env.bridge.ModalBridge) or None")
+    return bridge
+
+
 def simulate(sc: Scenario, record_history: bool = True, bridge=None) -> Result:
     """Simulate one crossing.  ``bridge`` may pass a prebuilt bridge; else the
     process-wide one of :func:`shared_bridge` (with its sampled tables)."""
+    _check_scenario("scenario", sc)
+    _check_bridge("bridge", bridge)
     start = time.perf_counter()
     system = assemble([sc], bridge=bridge or shared_bridge(sc))
     monitor, history = run_system(system, record_history)
@@ -384,7 +402,13 @@ def simulate_batch(scenarios, record_history: bool = False, bridges: dict | None
     """
     from .cache import bridge_store
 
+    if isinstance(scenarios, Scenario) or not isinstance(scenarios, Iterable) or isinstance(scenarios, (str, dict)):
+        raise TypeError(f"scenarios = {_short_repr(scenarios)}: expected a list of vbi_env.Scenario")
     scenarios = list(scenarios)
+    for i, sc in enumerate(scenarios):
+        _check_scenario(f"scenarios[{i}]", sc)
+    if bridges is not None and not isinstance(bridges, MutableMapping):
+        raise TypeError(f"bridges = {_short_repr(bridges)}: expected a dict (a bridge cache) or None")
     bridges = bridge_store() if bridges is None else bridges
     groups: dict[str, list[int]] = {}
     for i, sc in enumerate(scenarios):

@@ -122,7 +122,11 @@ NO_ORIGINS = Origins()
 
 def _short_repr(value) -> str:
     text = ("true" if value else "false") if isinstance(value, bool) else repr(value)
+    text = " ".join(text.split())       # a numpy array's repr spans lines: keep the message on one line
     return text if len(text) <= REPR_MAX_CHARS else text[:REPR_MAX_CHARS - 5] + " ...>"
+
+
+short_repr = _short_repr       # the repr used in messages (one line, at most REPR_MAX_CHARS)
 
 
 @dataclass(frozen=True)
@@ -492,6 +496,65 @@ def env_number(name: str, value, *, optional: bool = False, **bounds) -> float |
         return number(Where(name), value, **bounds)
     except ScenarioError as exc:
         raise ValueError(str(exc)) from None
+
+
+def env_flag(name: str, value) -> bool:
+    """An env/API switch (``randomize``): True or False (numpy's bool too); ValueError naming the argument."""
+    try:
+        return boolean(Where(name), bool(value) if isinstance(value, np.bool_) else value)
+    except ScenarioError as exc:
+        raise ValueError(str(exc)) from None
+
+
+def env_seed(value, count: int | None = None):
+    """A ``reset(seed=...)`` value: None or an int >= 0; with ``count`` (a vector env's
+    members) also a list of ``count`` of them.  ValueError naming the seed."""
+    if value is None:
+        return None
+    w = Where("seed")
+    try:
+        if count is not None and isinstance(value, (list, tuple, np.ndarray)):
+            seeds = list(value)
+            if len(seeds) != count:
+                raise w.error(value, f"None, an integer >= 0 or a list of {count} of them (one per member)")
+            return [integer(w.at(i), s, ge=0) for i, s in enumerate(seeds)]
+        return integer(w, value, ge=0)
+    except ScenarioError as exc:
+        raise ValueError(str(exc)) from None
+
+
+def env_options(options) -> None:
+    """``reset(options=...)`` of an env that takes none: None or an empty mapping."""
+    if options is None or (isinstance(options, Mapping) and not options):
+        return
+    if not isinstance(options, Mapping):
+        raise ValueError(f"options = {_short_repr(options)}: expected None or a dict (this env takes no reset options)")
+    raise ValueError(f"options.{next(iter(options))}: unknown key (this env takes no reset options)")
+
+
+def output_path(name: str, value, **fields) -> str:
+    """A path to write (``record_path``): a str or PathLike whose ``{field}``s are
+    ``fields`` and whose nearest existing folder is a writable folder; ValueError
+    / TypeError naming the argument."""
+    import os
+    import pathlib
+
+    if not isinstance(value, (str, os.PathLike)) or not str(value):
+        raise TypeError(f"{name} = {_short_repr(value)}: expected a file path (str or os.PathLike)")
+    text = str(value)
+    try:
+        example = text.format(**fields)
+    except (KeyError, IndexError, ValueError) as exc:
+        allowed = ", ".join("{" + f + "}" for f in fields) or "none"
+        raise ValueError(f"{name} = {_short_repr(text)}: bad placeholder ({exc!r}); allowed: {allowed}") from None
+    parent = pathlib.Path(example).absolute().parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ValueError(f"{name} = {_short_repr(text)}: {parent} is not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{name} = {_short_repr(text)}: the folder {parent} is not writable")
+    return text
 
 
 def env_action(action, shape: tuple):

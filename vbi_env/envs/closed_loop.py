@@ -39,8 +39,9 @@ from typing import NamedTuple
 import numpy as np
 
 from ..effects.daf import daf as daf_of, peak_ratio, signed_extremes
-from ..scenario import Scenario, effect_side, load_scenario, with_overrides
-from ..validation import env_number
+from ..scenario import (MAX_ENTRY_TIME_S, MAX_SPEED_KMH, MIN_SPEED_KMH, Scenario, check_overrides, effect_side,
+                        load_scenario, with_overrides)
+from ..validation import env_count, env_flag, env_number
 from ..vehicles.static_loads import G_MPS2
 
 EFFECT_BOUND = 10.0         # |effect / reference| bound of the observation
@@ -48,6 +49,12 @@ FORCE_RATIO_BOUND = 10.0    # wheel force / static wheel load bound
 STATE_BOUND = 1e3           # the integrator's divergence limit on |state|
 DAF_GUARD = 0.05            # running DAF counted once |static extreme| >= 5 % of |reference|
 SEGMENT_FIELDS = ("seg_t", "seg_s", "seg_v", "seg_a", "seg_g")
+# Upper bounds that keep an episode's tables finite (a typo like 1e9 would allocate petabytes):
+MAX_TIME_LIMIT_S = 36_000.0       # s of simulated time per episode
+MAX_TRAVEL_MARGIN_M = 100_000.0   # m of road sampled beyond the nominal travel
+MAX_EPISODE_STEPS = 1_000_000     # control intervals per episode (time limit / control interval)
+MAX_ROAD_TABLE_BYTES = 8e9        # road heights and slopes of all members (2 tracks, float64, every 5 mm)
+ROAD_TABLE_BYTES_PER_M = 2 * 2 * 8 / 0.005
 
 
 class Arguments(NamedTuple):
@@ -68,14 +75,36 @@ def check_arguments(dt_s: float, control_interval, max_accel, v_min_kmh, v_max_k
                     travel_margin_m, max_entry_delay_s=1.0, mu=0.8, max_jerk=None) -> Arguments:
     """ValueError naming the first argument out of range (``v_min_kmh = 0: expected a number > 0``)."""
     v_min = env_number("v_min_kmh", v_min_kmh, gt=0.0)
+    env_number("v_min_kmh", v_min, ge=MIN_SPEED_KMH, le=MAX_SPEED_KMH)     # the scenario's speed range
     v_max = env_number("v_max_kmh", v_max_kmh, optional=True, gt=v_min)
-    return Arguments(env_number("control_interval", control_interval, ge=dt_s),
+    env_number("v_max_kmh", v_max, optional=True, le=MAX_SPEED_KMH)
+    time_limit = env_number("time_limit_s", time_limit_s, optional=True, gt=0.0)
+    env_number("time_limit_s", time_limit, optional=True, le=MAX_TIME_LIMIT_S)
+    interval = env_number("control_interval", control_interval, ge=dt_s)
+    if time_limit is not None:
+        env_number("control_interval", interval, ge=dt_s, le=max(time_limit, dt_s))
+    return Arguments(interval,
                      env_number("max_accel", max_accel, gt=0.0), v_min / 3.6, None if v_max is None else v_max / 3.6,
-                     env_number("time_limit_s", time_limit_s, optional=True, gt=0.0),
-                     env_number("travel_margin_m", travel_margin_m, optional=True, ge=0.0),
-                     env_number("max_entry_delay_s", max_entry_delay_s, ge=0.0),
+                     time_limit,
+                     env_number("travel_margin_m", travel_margin_m, optional=True, ge=0.0, le=MAX_TRAVEL_MARGIN_M),
+                     env_number("max_entry_delay_s", max_entry_delay_s, ge=0.0, le=MAX_ENTRY_TIME_S),
                      env_number("mu", mu, gt=0.0, le=2.0),
                      env_number("max_jerk", max_jerk, optional=True, gt=0.0))
+
+
+def check_episode_size(batch: int, control_interval_s: float, time_limit_s: float, road_m: float,
+                       causes: str) -> None:
+    """ValueError when the derived episode is too large to allocate: more than
+    :data:`MAX_EPISODE_STEPS` control intervals, or road tables beyond
+    :data:`MAX_ROAD_TABLE_BYTES`; ``causes`` names the arguments and values that set them."""
+    steps = time_limit_s / control_interval_s
+    if steps > MAX_EPISODE_STEPS:
+        raise ValueError(f"control_interval = {control_interval_s:g}, {causes}: an episode of {time_limit_s:g} s "
+                         f"would take {steps:.3g} steps, expected at most {MAX_EPISODE_STEPS}")
+    need = batch * road_m * ROAD_TABLE_BYTES_PER_M
+    if need > MAX_ROAD_TABLE_BYTES:
+        raise ValueError(f"{causes}: the closed-loop road of {road_m:.4g} m per member x {batch} members needs "
+                         f"{need / 1e9:.3g} GB of tables, expected at most {MAX_ROAD_TABLE_BYTES / 1e9:g} GB")
 
 
 class StepResult(NamedTuple):
@@ -122,7 +151,7 @@ class CrossingEpisodes:
         from ..search.space import get_bridge
         from ..simulation import assemble, scenario_effects, static_envelope, vehicle_models
 
-        ov = dict(overrides or {})
+        ov = check_overrides(overrides)
         if objective is not None:
             ov["search.objective"] = objective
         if isinstance(scenario, Scenario):
@@ -131,7 +160,8 @@ class CrossingEpisodes:
             sc = load_scenario(scenario, ov)
         args = check_arguments(sc.dt_s, control_interval, max_accel, v_min_kmh, v_max_kmh, time_limit_s,
                                travel_margin_m, max_entry_delay_s, mu, max_jerk)
-        self.B = int(batch)
+        self.B = env_count("num_envs", batch)
+        randomize = env_flag("randomize", randomize)
         self.scenario = sc
         self.objective = sc.search.objective
         self.bridge = get_bridge(sc)
@@ -167,6 +197,15 @@ class CrossingEpisodes:
         self.travel_margin_m = (args.travel_margin_m if args.travel_margin_m is not None
                                 else float(self.v_max.max()) * self.time_limit_s + 10.0)
         self.s_bound = s_back + self.length_m + float(self.vehicle_length.max()) + self.travel_margin_m
+        causes = (f"time_limit_s = {time_limit_s!r}" if args.time_limit_s is not None
+                  else f"v_min_kmh = {v_min_kmh!r}, max_entry_delay_s = {max_entry_delay_s!r} (they set time_limit_s)")
+        if args.travel_margin_m is not None:
+            causes = f"travel_margin_m = {travel_margin_m!r}, {causes}"
+        check_episode_size(self.B, self.control_interval, self.time_limit_s, self.s_bound + self.travel_margin_m,
+                           causes)
+        if args.time_limit_s is None and self.control_interval > self.time_limit_s:
+            raise ValueError(f"control_interval = {control_interval!r}: expected a number <= {self.time_limit_s:g} "
+                             f"(the episode's time limit, s)")
 
         # one system for every member: the same road samples and tables; resets rewrite the travel only
         system = assemble([sc] * self.B, bridge=self.bridge, vehicles=self.vehicles,

@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..validation import env_action
+from ..validation import env_action, env_options, env_seed, output_path
 from .closed_loop import Arguments as _Arguments, CrossingEpisodes, check_arguments  # noqa: F401  (re-exported)
 
 
@@ -156,6 +156,7 @@ class CrossingEnv(gym.Env):
                  objective: str | None = None, randomize: bool = False, time_limit_s: float | None = None,
                  travel_margin_m: float | None = None, record_path=None, render_mode=None,
                  max_entry_delay_s: float = 1.0, mu: float = 0.8, max_jerk: float | None = None):
+        record_path = None if record_path is None else output_path("record_path", record_path, episode=0)
         self.episodes = CrossingEpisodes(scenario, 1, overrides, control_interval, max_accel, v_min_kmh, v_max_kmh,
                                          objective, randomize, time_limit_s, travel_margin_m, max_entry_delay_s, mu,
                                          max_jerk)
@@ -163,7 +164,7 @@ class CrossingEnv(gym.Env):
         self.scenario, self.objective, self.nv, self.effects = ep.scenario, ep.objective, ep.nv, ep.effects
         self.control_interval, self.time_limit_s = ep.control_interval, ep.time_limit_s
         self.render_mode = render_mode
-        self.record_path = None if record_path is None else str(record_path)
+        self.record_path = record_path
         self.episode = -1
         low, high = ep.observation_bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
@@ -171,7 +172,8 @@ class CrossingEnv(gym.Env):
         self._started = False
 
     def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
+        env_options(options)
+        super().reset(seed=env_seed(seed))
         obs = self.episodes.reset([0], [self.np_random])[0]
         self.episode += 1
         self._started = True

@@ -25,7 +25,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..validation import env_action, env_count
+from ..validation import Where, env_action, env_count, env_options, env_seed, integer, output_path
+from ..errors import ScenarioError
 from .closed_loop import CrossingEpisodes
 from .crossing import member_info, record_replay
 
@@ -49,6 +50,11 @@ class CrossingVectorEnv(VectorEnv):
         self.num_envs = env_count("num_envs", num_envs)
         kw.pop("render_mode", None)
         kw.pop("max_episode_steps", None)
+        self.record_members = _members("record_members", record_members, self.num_envs)
+        if self.record_members and record_path is None:
+            raise ValueError("record_members needs record_path")
+        self.record_path = (None if record_path is None
+                            else output_path("record_path", record_path, member=0, episode=0))
         self.episodes = CrossingEpisodes(scenario, self.num_envs, **kw)
         ep = self.episodes
         low, high = ep.observation_bounds()
@@ -56,10 +62,7 @@ class CrossingVectorEnv(VectorEnv):
         self.single_action_space = spaces.Box(-1.0, 1.0, (ep.n_actions,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.record_members = tuple(int(i) for i in record_members)
-        if self.record_members and record_path is None:
-            raise ValueError("record_members needs record_path")
-        self.record_path = None if record_path is None else str(record_path)
+        self._started = False
         self.episode_count = np.zeros(self.num_envs, np.int64)
         self.rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         self.last_step_info: dict = {}
@@ -71,22 +74,25 @@ class CrossingVectorEnv(VectorEnv):
         return with_overrides(self.episodes.scenario, episode_overrides)
 
     def _seed(self, seed):
+        seed = env_seed(seed, self.num_envs)
         if seed is None:
             return
-        seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, (int, np.integer)) else list(seed)
-        if len(seeds) != self.num_envs:
-            raise ValueError(f"reset(seed=...) needs {self.num_envs} seeds, got {len(seeds)}")
+        seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
         self.rngs = [seeding.np_random(int(s))[0] for s in seeds]
         self._np_random, self._np_random_seed = seeding.np_random(int(seeds[0]))
         self.action_space.seed(int(seeds[0]))
 
     def reset(self, *, seed=None, options=None):
+        env_options(options)
         self._seed(seed)
         obs = self.episodes.reset(np.arange(self.num_envs), self.rngs)
         self.episode_count[:] = 0
+        self._started = True
         return obs, {}
 
     def step(self, actions):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
         actions = env_action(actions, (self.num_envs, self.episodes.n_actions))
         r = self.episodes.step(np.asarray(actions, float))
         ended = r.terminated | r.truncated
@@ -113,6 +119,18 @@ class CrossingVectorEnv(VectorEnv):
             infos.update(final_obs=final_obs, _final_obs=ended.copy(), final_info=final_info,
                          _final_info=ended.copy())
         return obs, r.reward.astype(np.float64), r.terminated, r.truncated, infos
+
+
+def _members(name: str, value, n: int) -> tuple:
+    """Member indices: a list of distinct ints in [0, n); ValueError naming the argument."""
+    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+        value = (value,)
+    if not isinstance(value, (list, tuple, range, np.ndarray)):
+        raise ValueError(f"{name} = {value!r}: expected a list of member indices in [0, {n - 1}]")
+    try:
+        return tuple(dict.fromkeys(integer(Where(name).at(i), m, ge=0, lt=n) for i, m in enumerate(value)))
+    except ScenarioError as exc:
+        raise ValueError(str(exc)) from None
 
 
 def _sb3_base():

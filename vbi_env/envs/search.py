@@ -11,7 +11,8 @@ import numpy as np
 from gymnasium import spaces
 
 from ..search.space import BudgetExhausted, SearchSpace, evaluate_params, prepare_base, shared_bridges
-from ..validation import env_action
+from ..scenario import check_overrides
+from ..validation import env_action, env_options, env_seed
 
 __all__ = ["ScenarioSearchEnv", "SearchSpace"]
 
@@ -74,7 +75,7 @@ class ScenarioSearchEnv(gym.Env):
                  evaluator=None, render_mode=None):
         if evaluator is not None and not callable(evaluator):
             raise ValueError(f"evaluator = {evaluator!r}: expected a callable f(X) -> list of info dicts, or None")
-        ov = dict(overrides or {})
+        ov = check_overrides(overrides)
         if objective is not None:
             ov["search.objective"] = objective
         self.base = prepare_base(scenario, ov)
@@ -99,7 +100,8 @@ class ScenarioSearchEnv(gym.Env):
         return np.zeros(1, np.float32)
 
     def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
+        env_options(options)
+        super().reset(seed=env_seed(seed))
         return self._obs(), {}
 
     def step(self, action):

@@ -21,7 +21,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..validation import env_action, env_count
+from ..validation import env_action, env_count, env_options, env_seed
 from .search import ScenarioSearchEnv
 
 
@@ -52,6 +52,8 @@ class ScenarioSearchVectorEnv(VectorEnv):
         return np.zeros((self.num_envs,) + self.single_observation_space.shape, np.float32)
 
     def reset(self, *, seed=None, options=None):
+        env_options(options)
+        seed = env_seed(seed, self.num_envs)
         if seed is not None:
             s = seed if isinstance(seed, int) else seed[0]
             self._np_random, self._np_random_seed = seeding.np_random(s)

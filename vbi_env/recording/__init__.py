@@ -49,12 +49,16 @@ boxes, points and arrows too (rerun 0.41 accepts per-row batches via
 from __future__ import annotations
 
 import math
+import os
 import pathlib
 import re
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
+
+from ..errors import ScenarioError
+from ..validation import short_repr
 
 __all__ = ["record", "entity_name", "deflection_field", "nice_scale"]
 
@@ -425,10 +429,19 @@ def record(result, path, spawn: bool = False, *, fps: float = 25.0, deflection_s
     """
     import rerun as rr
 
-    if result.history is None:
+    if getattr(result, "history", None) is None:
         raise ValueError("record() needs a result simulated with record_history=True")
+    if not isinstance(path, (str, os.PathLike)) or not str(path):
+        raise TypeError(f"path = {short_repr(path)}: expected a file path (str or os.PathLike)")
     path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ScenarioError(f"recording {path}: cannot create the folder {path.parent}: {exc.strerror or exc}") from None
+    if path.is_dir():
+        raise ScenarioError(f"recording {path}: is a folder, expected a file path (e.g. crossing.rrd)")
+    if not os.access(path.parent, os.W_OK):
+        raise ScenarioError(f"recording {path}: the folder {path.parent} is not writable")
     t = np.asarray(result.history["time_s"], float)
     frames = Frames(t, _frame_rows(t, fps))
 

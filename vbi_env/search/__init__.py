@@ -14,6 +14,7 @@ and candidate evaluation: :mod:`vbi_env.search.space`; comparing runs:
 from __future__ import annotations
 
 import importlib
+import os
 import pathlib
 import tempfile
 import time
@@ -38,7 +39,7 @@ def register_method(name: str, entry_point: str) -> None:
 
 def resolve_method(name: str):
     """The search function registered as ``name``."""
-    if name not in METHODS:
+    if not isinstance(name, str) or name not in METHODS:
         raise ScenarioError(f"--method {name!r} must be one of {', '.join(METHODS)}")
     module, _, attr = METHODS[name].partition(":")
     return getattr(importlib.import_module(module), attr)
@@ -60,10 +61,19 @@ def run_search(scenario, method: str = "random", budget: int = 32, seed: int = 0
     from .core import Recorder
     from .space import SearchSpace, prepare_base
 
+    from ..validation import Where, integer, short_repr
+
     search = resolve_method(method)
-    budget = int(budget)
-    if budget < 1:
-        raise ScenarioError(f"--budget {budget} must be at least 1")
+    budget = integer(Where("budget"), budget, ge=1)
+    seed = integer(Where("seed"), seed, ge=0)
+    if out_dir is not None:
+        if not isinstance(out_dir, (str, os.PathLike)) or not str(out_dir):
+            raise ScenarioError(f"out_dir = {short_repr(out_dir)}: expected a folder path (str or os.PathLike) or None")
+        try:
+            pathlib.Path(out_dir).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ScenarioError(f"out_dir = {str(out_dir)!r}: cannot create the folder: "
+                                f"{exc.strerror or exc}") from None
     out = pathlib.Path(out_dir) if out_dir is not None else pathlib.Path(tempfile.mkdtemp(prefix=f"vbi-search-{method}-"))
     start = time.perf_counter()
     base = prepare_base(scenario, overrides)
