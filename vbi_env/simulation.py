@@ -277,6 +277,7 @@ def collect_results(scenarios, system: CoupledSystem, monitor: Monitor, wall_s: 
     dafs = daf(st, dyn)
     names = [e.name for e in system.effects]
     out = []
+    envelopes: dict = {}        # members placed alike (lanes, directions, entry ends) share one envelope
     for b, sc in enumerate(scenarios):
         if np.isfinite(monitor.diverged_at[b]):
             raise DivergenceError(
@@ -285,7 +286,11 @@ def collect_results(scenarios, system: CoupledSystem, monitor: Monitor, wall_s: 
         if not (np.all(np.isfinite(dyn[b])) and np.all(np.isfinite(st[b]))):
             raise DivergenceError(f"scenario '{sc.name}' produced non-finite effects; try a smaller solver.dt")
         ref = sc.search.reference_static
-        hi, lo = static_envelope(system, b, both_sides=True)
+        placement = tuple(np.asarray(a[b]).tobytes() for a in (system.kin.x_entry, system.kin.direction,
+                                                                  system.kin.wheel_line))
+        if placement not in envelopes:
+            envelopes[placement] = static_envelope(system, b, both_sides=True)
+        hi, lo = envelopes[placement]
         reference = (np.array([float(ref.get(n, np.nan)) for n in names]) if ref
                      else np.where(np.abs(hi) >= np.abs(lo), hi, lo))
         if ref:           # a given reference fixes the sign of its side
