@@ -207,6 +207,23 @@ def _cell(x, inv_dx, n):
     return i, g - i
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def _grid_cell(x, inv_dx, k0, n):
+    """Cell index and fraction of ``x`` on the global grid ``k dx`` for a table
+    holding the samples ``k0 .. k0 + n - 1`` (clamped to it): the fraction
+    comes from ``x / dx`` alone, so it is the same whichever ``k0`` the table
+    starts at."""
+    g = x * inv_dx
+    kg = math.floor(g)
+    i = int(kg) - k0
+    f = g - kg
+    if i < 0:
+        return 0, 0.0
+    if i > n - 2:
+        return n - 2, 1.0
+    return i, f
+
+
 @nb.njit(cache=True, error_model="numpy", fastmath=FAST)
 def vehicle_travel(t, members, K, s_out, v_out, a_out):
     """Front-axle travel (m), speed (m/s) and acceleration (m/s^2) of every
@@ -259,7 +276,7 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
     phi_t, dphi_t, psi_t = Bt.phi, Bt.dphi, Bt.psi
     x_m, xdot, on_, cell, frac = tp.x_m, tp.xdot_mps, tp.on, tp.cell, tp.frac
     phi, dphi, psi = tp.phi, tp.dphi, tp.psi
-    road_r, road_rp, road_x0 = K.road_r, K.road_rp, K.road_x0
+    road_r, road_rp, road_k0, road_row = K.road_r, K.road_rp, K.road_k0, K.road_row
     direction, x_entry, wheel_line, wheel_track = K.direction, K.x_entry, K.wheel_line, K.wheel_track
     road_m, road_rate = tp.road_m, tp.road_rate_mps
     wheel_vehicle, wheel_xi = V.wheel_vehicle, V.wheel_xi
@@ -308,9 +325,10 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
         for l in range(W):
             b = members[l]
             tr = wheel_track[b, w]
-            i, f = _cell(x_m[w, l] - road_x0[b], inv_road, n_road)
-            road_m[w, l] = (1.0 - f) * road_r[b, tr, i] + f * road_r[b, tr, i + 1]
-            road_rate[w, l] = xdot[w, l] * ((1.0 - f) * road_rp[b, tr, i] + f * road_rp[b, tr, i + 1])
+            i, f = _grid_cell(x_m[w, l], inv_road, road_k0[b], n_road)
+            u = road_row[b]
+            road_m[w, l] = (1.0 - f) * road_r[u, tr, i] + f * road_r[u, tr, i + 1]
+            road_rate[w, l] = xdot[w, l] * ((1.0 - f) * road_rp[u, tr, i] + f * road_rp[u, tr, i + 1])
 
 
 # ------------------------------------------------------------ wheel forces

@@ -107,9 +107,10 @@ class Kinematics(NamedTuple):
     x_entry: np.ndarray         # (B, nv) 0 or L
     wheel_line: np.ndarray      # (B, nw) index into BridgeTables.phi / psi
     wheel_track: np.ndarray     # (B, nw) road track 0 / 1
-    road_x0: np.ndarray         # (B,) m, x of the first road sample
-    road_r: np.ndarray          # (B, 2, n_road) m
-    road_rp: np.ndarray         # (B, 2, n_road) slope
+    road_k0: np.ndarray         # (B,) int, grid index (x = k road_dx) of the first sample of the member's row
+    road_row: np.ndarray        # (B,) int, the member's row of road_r / road_rp
+    road_r: np.ndarray          # (U, 2, n_road) m, one row per distinct road
+    road_rp: np.ndarray         # (U, 2, n_road) slope
 
 
 @dataclass(frozen=True)
@@ -600,7 +601,13 @@ def vehicle_tables(vehicles: list[VehicleModel]) -> tuple[VehicleTables, dict]:
 def road_tables(roads, V: dict, travel: Travel, x_entry: np.ndarray, road_dx_m: float, travel_margin_m: float,
                 names):
     """Road heights and slopes sampled along every member's wheel travel:
-    ``(road_x0 (B,), road_r (B, 2, n), road_rp (B, 2, n))``."""
+    ``(road_k0 (B,), road_row (B,), road_r (U, 2, n), road_rp (U, 2, n))``.
+
+    Members on the same road share one row, sampled on the grid ``x = k dx``
+    from its first index ``road_k0`` over the union of their travels: a batch
+    of speed or timing variants holds its road once, not once per member.
+    The kernels take a wheel's cell and fraction from ``x / dx`` alone, so a
+    result does not depend on which row (or which other members) hold it."""
     B = len(roads)
     s0 = travel.seg_s[:, :, 0]
     span = travel.speed_mps * (travel.t_end_s - travel.t0_s)[:, None]
@@ -608,9 +615,8 @@ def road_tables(roads, V: dict, travel: Travel, x_entry: np.ndarray, road_dx_m: 
     ends = np.stack([x_entry + d * (s0 + V["wheel_xi"].min()), x_entry + d * (s0 + span)])
     x_lo = ends.min(axis=0).min(axis=1) - travel_margin_m
     x_hi = ends.max(axis=0).max(axis=1) + travel_margin_m
-    n_road = int(np.ceil((x_hi - x_lo).max() / road_dx_m)) + 3
-    road_r = np.empty((B, 2, n_road))
-    road_rp = np.empty((B, 2, n_road))
+    road_row = np.empty(B, np.int64)
+    rows: dict = {}                                         # road -> [row, road, first index, last index]
     for b, road in enumerate(roads):
         if road.x_range_m is not None:
             lo, hi = road.x_range_m
@@ -619,14 +625,23 @@ def road_tables(roads, V: dict, travel: Travel, x_entry: np.ndarray, road_dx_m: 
                     f"{names[b]}: the road profile covers x = {lo:g}..{hi:g} m but the wheels travel "
                     f"x = {x_lo[b] + travel_margin_m:.1f}..{x_hi[b] - travel_margin_m:.1f} m")
         k_lo = int(np.floor(x_lo[b] / road_dx_m))          # grid anchored at x = 0
-        x_lo[b] = k_lo * road_dx_m
-        n_b = min(n_road, int(np.ceil((x_hi[b] - x_lo[b]) / road_dx_m)) + 2)
-        heights, slopes = road_samples(road, k_lo, n_b, road_dx_m, road_block_cache(road))
-        road_r[b, :, :n_b] = heights
-        road_rp[b, :, :n_b] = slopes
-        road_r[b, :, n_b:] = heights[:, -1:]              # the tail the wheels never reach
-        road_rp[b, :, n_b:] = slopes[:, -1:]
-    return x_lo, road_r, road_rp
+        k_hi = int(np.ceil(x_hi[b] / road_dx_m)) + 1
+        row = rows.setdefault(id(road), [len(rows), road, k_lo, k_hi])
+        row[2], row[3] = min(row[2], k_lo), max(row[3], k_hi)
+        road_row[b] = row[0]
+    n_road = max(k_hi - k_lo for _, _, k_lo, k_hi in rows.values()) + 1
+    road_r = np.empty((len(rows), 2, n_road))
+    road_rp = np.empty((len(rows), 2, n_road))
+    road_k0 = np.empty(B, np.int64)
+    for u, road, k_lo, k_hi in rows.values():
+        n_u = k_hi - k_lo + 1
+        heights, slopes = road_samples(road, k_lo, n_u, road_dx_m, road_block_cache(road))
+        road_r[u, :, :n_u] = heights
+        road_rp[u, :, :n_u] = slopes
+        road_r[u, :, n_u:] = heights[:, -1:]              # the tail the wheels never reach
+        road_rp[u, :, n_u:] = slopes[:, -1:]
+        road_k0[road_row == u] = k_lo
+    return road_k0, road_row, road_r, road_rp
 
 
 def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: list[list[Placement]],
@@ -658,13 +673,13 @@ def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: 
     tyre_k_max = float(np.max(V["tyre_k"], initial=0.0))
     bt, et, modes = bridge_tables(bridge, lines, effects, tyre_k_max, table_dx_m, residual_points, residual_tolerance)
     x_entry = np.where(travel.direction > 0, 0.0, L)
-    road_x0, road_r, road_rp = road_tables(roads, V, travel, x_entry, road_dx_m, travel_margin_m, names)
+    road_k0, road_row, road_r, road_rp = road_tables(roads, V, travel, x_entry, road_dx_m, travel_margin_m, names)
     n_steps = np.ceil((travel.t_end_s - travel.t0_s) / dt_s - 1e-9).astype(np.int64)
     tables = Tables(vt, bt, et, SolverOptions(int(n_iter), contact == "unilateral", v_reg, float(road_dx_m)))
     kin = Kinematics(
         seg_t=travel.seg_t, seg_s=travel.seg_s, seg_v=travel.seg_v, seg_a=travel.seg_a, seg_g=travel.seg_g,
         n_seg=travel.n_seg, direction=travel.direction, x_entry=x_entry, wheel_line=lines.wheel_line,
-        wheel_track=lines.wheel_track, road_x0=road_x0, road_r=road_r, road_rp=road_rp)
+        wheel_track=lines.wheel_track, road_k0=road_k0, road_row=road_row, road_r=road_r, road_rp=road_rp)
     wheel_names = [f"vehicle{v}/{n}" for v, veh in enumerate(vehicles) for n in veh.wheel_names]
     return CoupledSystem(tables, kin, travel.t0_s.copy(), n_steps, float(dt_s), bridge, list(vehicles),
                          list(effects), V["dof_slices"], V["wheel_slices"], wheel_names, modes)
