@@ -112,3 +112,12 @@ def test_search_params_over_profile_values():
 def test_profile_harder_than_the_limits_warns():
     with pytest.warns(UserWarning, match=r"speed_profile: -\d+\.\d+ m/s\^2 .* exceeds the limit 6\.00"):
         simulate(_scania(speed_profile=[[0.0, 80.0], [10.0, 40.0]]), record_history=False)
+
+
+def test_the_committed_worst_closed_loop_episode_replays():
+    """``scenarios/asvej_beam_closed_loop_worst.toml`` is PPO's best episode as the batched env saved it
+    (speed profiles and entry times); the env scored it 1.1907515833111102 (peak).  The open-loop replay
+    through the speed profiles gives the same objective within 1e-9."""
+    sc = load_scenario("scenarios/asvej_beam_closed_loop_worst.toml")
+    result = simulate(sc, record_history=False)
+    assert abs(result.objective / 1.1907515833111102 - 1.0) < 1e-9
