@@ -103,6 +103,15 @@ def bounded_store(name: str, max_items: int) -> BoundedStore:
 
 #: Built bridges kept per process (each with its sampled tables).
 BRIDGE_CACHE_SIZE = 16
+#: Assembled multibody vehicles kept per process (a data file with its parameter overrides).
+VEHICLE_CACHE_SIZE = 64
+
+
+def vehicle_store() -> BoundedStore:
+    """The process-wide store of assembled vehicles, keyed by the data file
+    (path, modification time, size) and the parameter overrides: a search or
+    a sweep reads and assembles each vehicle once."""
+    return bounded_store("vehicles", VEHICLE_CACHE_SIZE)
 
 
 def bridge_store() -> BoundedStore:

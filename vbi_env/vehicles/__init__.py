@@ -12,11 +12,13 @@
 from __future__ import annotations
 
 import copy
+import json
 import pathlib
 
 import numpy as np
 import scipy.linalg
 
+from ..cache import vehicle_store
 from ..errors import ScenarioError
 from ..tomlio import read_toml
 from ..validation import Origins, Where
@@ -143,7 +145,18 @@ def load_vehicle(type_or_path: str, params: dict | None = None,
     if not isinstance(type_or_path, str) or not type_or_path:
         raise ScenarioError(f"vehicle type must be a non-empty string, got {type_or_path!r}")
     path = vehicle_file(type_or_path, base_dir)
-    return build_simple(type_or_path, params) if path is None else _load_file(path, params, params_where)
+    if path is None:
+        return build_simple(type_or_path, params)
+    try:
+        stat = path.stat()
+    except OSError:
+        return _load_file(path, params, params_where)             # names the missing file
+    key = json.dumps([str(path.resolve()), stat.st_mtime_ns, stat.st_size, params or {}], sort_keys=True,
+                     default=repr)
+    store = vehicle_store()
+    if key not in store:
+        store[key] = _load_file(path, params, params_where)     # shared: its arrays are read-only by convention
+    return store[key]
 
 
 def natural_frequencies_hz(model: VehicleModel) -> np.ndarray:
