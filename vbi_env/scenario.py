@@ -9,7 +9,6 @@ its line in the file; bad values raise :class:`~vbi_env.errors.ScenarioError`.
 from __future__ import annotations
 
 import copy
-import os
 import pathlib
 import re
 import tomllib
@@ -26,7 +25,7 @@ from .road import parse_road
 from .vehicles.simple import BUILDERS as SIMPLE_VEHICLES, build_simple
 from .tomlio import read_toml
 from .validation import (DOTTED_KEY_EXPECTED, NO_ORIGINS, Origins, Table, Where, choice, dotted_key, inside, mapping,
-                         short_repr, speed_profile)
+                         path_argument, short_repr, speed_profile)
 
 TOP_KEYS = {"name", "free_vibration", "bridge", "road", "solver", "vehicles", "search", "effects", "description"}
 SOLVER_KEYS = {"dt", "contact", "friction", "friction_velocity", "n_iter"}
@@ -272,10 +271,8 @@ def _drop_none(node):
 def load_scenario(path, overrides: dict | None = None) -> Scenario:
     """Read and validate a scenario TOML file (paths inside are relative to
     its folder); ``overrides`` maps dotted keys to values (as ``--set``)."""
-    if not isinstance(path, (str, os.PathLike)) or not str(path):
-        raise TypeError(f"scenario = {short_repr(path)}: expected the path of a scenario TOML file "
-                        "(str or os.PathLike) or a vbi_env.Scenario")
-    path = pathlib.Path(path)
+    path = pathlib.Path(path_argument("scenario", path, "the path of a scenario TOML file (str or os.PathLike) "
+                                                       "or a vbi_env.Scenario"))
     raw, text = read_toml(path, "scenario file")
     apply_overrides(raw, overrides)
     origins = Origins.from_toml(path, text).overridden(overrides or {})

@@ -23,6 +23,8 @@ file/line of every key); :class:`Table` reads a checked value per key.
 from __future__ import annotations
 
 import math
+import os
+import pathlib
 import re
 import warnings
 from dataclasses import dataclass, field
@@ -532,16 +534,19 @@ def env_options(options) -> None:
     raise ValueError(f"options.{next(iter(options))}: unknown key (this env takes no reset options)")
 
 
+def path_argument(name: str, value, expected: str = "a file path (str or os.PathLike)", error=TypeError) -> str:
+    """A non-empty str or PathLike argument, as a str; else ``error`` naming the
+    argument and saying what was ``expected``."""
+    if not isinstance(value, (str, os.PathLike)) or not str(value):
+        raise error(f"{name} = {_short_repr(value)}: expected {expected}")
+    return str(value)
+
+
 def output_path(name: str, value, **fields) -> str:
     """A path to write (``record_path``): a str or PathLike whose ``{field}``s are
     ``fields`` and whose nearest existing folder is a writable folder; ValueError
     / TypeError naming the argument."""
-    import os
-    import pathlib
-
-    if not isinstance(value, (str, os.PathLike)) or not str(value):
-        raise TypeError(f"{name} = {_short_repr(value)}: expected a file path (str or os.PathLike)")
-    text = str(value)
+    text = path_argument(name, value)
     try:
         example = text.format(**fields)
     except (KeyError, IndexError, ValueError) as exc:

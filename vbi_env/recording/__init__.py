@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ScenarioError
-from ..validation import short_repr
+from ..validation import path_argument
 
 __all__ = ["record", "entity_name", "deflection_field", "nice_scale"]
 
@@ -431,9 +431,7 @@ def record(result, path, spawn: bool = False, *, fps: float = 25.0, deflection_s
 
     if getattr(result, "history", None) is None:
         raise ValueError("record() needs a result simulated with record_history=True")
-    if not isinstance(path, (str, os.PathLike)) or not str(path):
-        raise TypeError(f"path = {short_repr(path)}: expected a file path (str or os.PathLike)")
-    path = pathlib.Path(path)
+    path = pathlib.Path(path_argument("path", path))
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

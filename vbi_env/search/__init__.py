@@ -14,7 +14,6 @@ and candidate evaluation: :mod:`vbi_env.search.space`; comparing runs:
 from __future__ import annotations
 
 import importlib
-import os
 import pathlib
 import tempfile
 import time
@@ -61,14 +60,13 @@ def run_search(scenario, method: str = "random", budget: int = 32, seed: int = 0
     from .core import Recorder
     from .space import SearchSpace, prepare_base
 
-    from ..validation import Where, integer, short_repr
+    from ..validation import Where, integer, path_argument
 
     search = resolve_method(method)
     budget = integer(Where("budget"), budget, ge=1)
     seed = integer(Where("seed"), seed, ge=0)
     if out_dir is not None:
-        if not isinstance(out_dir, (str, os.PathLike)) or not str(out_dir):
-            raise ScenarioError(f"out_dir = {short_repr(out_dir)}: expected a folder path (str or os.PathLike) or None")
+        path_argument("out_dir", out_dir, "a folder path (str or os.PathLike) or None", ScenarioError)
         try:
             pathlib.Path(out_dir).mkdir(parents=True, exist_ok=True)
         except OSError as exc:
