@@ -632,7 +632,7 @@ def road_tables(roads, V: dict, travel: Travel, x_entry: np.ndarray, road_dx_m: 
     n_road = max(k_hi - k_lo for _, _, k_lo, k_hi in rows.values()) + 1
     road_r = np.empty((len(rows), 2, n_road))
     road_rp = np.empty((len(rows), 2, n_road))
-    road_k0 = np.empty(B, np.int64)
+    row_k0 = np.array([k_lo for _, _, k_lo, _ in rows.values()], np.int64)
     for u, road, k_lo, k_hi in rows.values():
         n_u = k_hi - k_lo + 1
         heights, slopes = road_samples(road, k_lo, n_u, road_dx_m, road_block_cache(road))
@@ -640,8 +640,7 @@ def road_tables(roads, V: dict, travel: Travel, x_entry: np.ndarray, road_dx_m: 
         road_rp[u, :, :n_u] = slopes
         road_r[u, :, n_u:] = heights[:, -1:]              # the tail the wheels never reach
         road_rp[u, :, n_u:] = slopes[:, -1:]
-        road_k0[road_row == u] = k_lo
-    return road_k0, road_row, road_r, road_rp
+    return row_k0[road_row], road_row, road_r, road_rp
 
 
 def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: list[list[Placement]],
