@@ -232,6 +232,16 @@ def with_overrides(sc: "Scenario", overrides: dict) -> "Scenario":
                               origins=sc.origins.overridden(overrides or {}, label="override"))
 
 
+def rejected_value(sc: "Scenario", key: str, value) -> str | None:
+    """Why ``sc`` refuses ``key = value`` (its ScenarioError message), or None if it takes it:
+    checks a value a search or a study will set, before the first crossing."""
+    try:
+        with_overrides(sc, {key: value})
+    except ScenarioError as exc:
+        return str(exc)
+    return None
+
+
 def check_overrides(overrides) -> dict:
     """``overrides`` as a dict (None: empty): a mapping with string keys, else TypeError naming it."""
     if overrides is not None and not isinstance(overrides, Mapping):

@@ -58,7 +58,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .io import atomic_write_text
-from .scenario import Scenario, load_scenario, parse_value, typed_value, with_overrides
+from .scenario import Scenario, load_scenario, parse_value, rejected_value, typed_value, with_overrides
 from .validation import Where, dotted_key, integer, number
 
 __all__ = ["Distribution", "Vary", "CodeAllowance", "CODE_ALLOWANCES", "StatsResult", "parse_dist", "parse_vary",
@@ -210,10 +210,9 @@ def _check_vary(sc: Scenario, vary: Vary) -> None:
     (an unknown key, a choice that is no valid value, a bound out of range)."""
     for x in _probe_values(vary.dist):
         value = x if vary.dist.kind == "choice" else typed_value(vary.key, x)
-        try:
-            with_overrides(sc, {vary.key: value})
-        except ScenarioError as exc:
-            raise ScenarioError(f"--vary {vary.key}={vary.dist.text}: the value {value!r} is rejected: {exc}") from None
+        why = rejected_value(sc, vary.key, value)
+        if why:
+            raise ScenarioError(f"--vary {vary.key}={vary.dist.text}: the value {value!r} is rejected: {why}")
 
 
 # ---------------------------------------------------------------- the draws

@@ -16,7 +16,7 @@ import numpy as np
 from ..bridge import build_bridge
 from ..cache import bridge_store
 from ..errors import ScenarioError
-from ..scenario import Scenario, get_key, load_scenario, with_overrides
+from ..scenario import Scenario, get_key, load_scenario, rejected_value, with_overrides
 from ..simulation import assemble, bridge_cache_key, simulate_batch, static_envelope, vehicle_models
 
 __all__ = ["SearchSpace", "BudgetExhausted", "shared_bridges", "get_bridge", "fixed_reference", "prepare_base",
@@ -67,11 +67,10 @@ class SearchSpace:
                         if not (k.startswith("vehicles.") and k.endswith((".speed_kmh", ".entry_time"))):
                             raise ScenarioError(f"{at}search.params.{i}.key = {k!r} is not in the scenario") from None
                 for end, x in (("low", low[i]), ("high", high[i])):     # ... or a bound it rejects
-                    try:
-                        with_overrides(sc, {k: float(x)})
-                    except ScenarioError as exc:
+                    why = rejected_value(sc, k, float(x))
+                    if why:
                         raise ScenarioError(f"{at}search.params.{i}.{end} = {float(x):g} for {k}: "
-                                            f"the scenario rejects it: {exc}") from None
+                                            f"the scenario rejects it: {why}")
         else:
             keys, low, high = [], [], []
             for i, m in enumerate(vehicle_models(sc)):
