@@ -71,6 +71,14 @@ def lane_count(lanes, n):
         return 1
     return n
 
+#: Decorator of the per-step kernels (called several times per step and
+#: member): compiled without numba's reference counting.  With it, every call
+#: of a function taking the table tuples increfs and decrefs each of their ~80
+#: arrays (atomic operations, ~2 us per right-hand side of a lone member, the
+#: largest cost of a lone step).  The kernels only index arrays their callers
+#: own and allocate none, so the counts have nothing to protect.
+step_kernel = nb.njit(cache=True, _nrt=False, error_model="numpy", fastmath=FAST)
+
 _LN2 = 0.6931471805599453
 _INV_LN2 = 1.4426950408889634
 _TANH_SATURATION = 20.0     # tanh(20) = 1 - 8.5e-18: 1 to double precision
@@ -224,7 +232,7 @@ def _grid_cell(x, inv_dx, k0, n):
     return i, f
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=FAST)
+@step_kernel
 def vehicle_travel(t, members, K, s_out, v_out, a_out):
     """Front-axle travel (m), speed (m/s) and acceleration (m/s^2) of every
     vehicle of the block's members at their times ``t`` (W,): outputs (nv, W).
@@ -260,7 +268,7 @@ def vehicle_travel(t, members, K, s_out, v_out, a_out):
                 a_out[v, l] = a
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=FAST)
+@step_kernel
 def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
     """Fill ``tp`` (:class:`TimePart`) for the block's members at times ``t``;
     the residual shapes ``psi`` only if ``with_residual`` (times at which the
@@ -340,7 +348,7 @@ def _add_wheel(acc, psi, F, w, W):
             acc[m, l] += psi[w, m, l] * F[w, l]
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=FAST)
+@step_kernel
 def wheel_forces(y, S, tp, sw, lanes, solve_residual):
     """Wheel forces of the block (into ``sw.force_N``) at states ``y`` (n, W).
 
@@ -439,7 +447,7 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
 
 
 # ----------------------------------------------------------- right-hand side
-@nb.njit(cache=True, error_model="numpy", fastmath=FAST)
+@step_kernel
 def rhs(y, dy, S, tp, sw, lanes, solve_residual):
     """State derivative ``dy`` (n, W) of the block at states ``y`` (n, W) and
     the time part ``tp``; leaves the wheel forces in ``sw.force_N``."""
@@ -535,7 +543,7 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
 
 
 # ----------------------------------------------------------------- effects
-@nb.njit(cache=True, error_model="numpy", fastmath=FAST)
+@step_kernel
 def effect_values(y, members, S, K, tp, F, dyn, stat, lanes):
     """Dynamic and static (crawl) values (E, W) of every effect at states ``y``
     with wheel forces ``F`` (nw, W) and the time part ``tp`` of that time.

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..coupling.system import Tables
 from ..coupling.kernels import (LANES, effect_values, lanes_of, make_stage_work_jit, make_time_part_jit, rhs,
-                                time_part)
+                                step_kernel, time_part)
 
 #: |state| above this (m, rad, m/s, modal units) is a blown-up run.
 DIVERGENCE_LIMIT = 1e3
@@ -140,7 +140,7 @@ def _block_work(S, n, n_effects, W):
                      np.empty((nv, W)), np.empty((nv, W)))
 
 
-@nb.njit(cache=True, error_model="numpy")
+@step_kernel
 def rk4_step(y, dt, S, tp0, tph, tp1, sw, k1, k2, k3, k4, ytmp, active, lanes):
     """One classical RK4 step of the block in place (lanes with ``active`` False
     keep their state).  ``k1`` must already hold ``rhs`` at (t, y) with ``tp0``,
@@ -176,7 +176,7 @@ def _extremes(value, t, vmax, tmax, vmin, tmin):
     return vmax, tmax, vmin, tmin
 
 
-@nb.njit(cache=True, error_model="numpy")
+@step_kernel
 def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lanes):
     """Outputs at one state of the block (``F`` evaluated at it): running
     extremes (and their times) and, if ``record``, a history row."""
@@ -230,7 +230,7 @@ def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lane
                 hist.count[b] = r + 1
 
 
-@nb.njit(cache=True, error_model="numpy")
+@step_kernel
 def _load_lane(l, b, y, t, n_steps, steps_left, mon, members, yb, tl, todo, done, healthy):
     """Put member ``b`` into lane ``l`` of a block: its state, time and the steps it takes in this call."""
     members[l] = b
@@ -271,7 +271,10 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
         return
     for l in range(W):                          # idle lanes carry a copy of the first member, never handed back
         _load_lane(l, queue[0], y, t, n_steps, steps_left, mon, members, yb, tl, todo, done, healthy)
-    tp0, tph, tp1 = wk.tp0, wk.tph, wk.tp1
+    # the work tuples are unpacked once: each read of a tuple field in the loop would count a reference
+    tp0, tph, tp1, sw, s_v, v_v = wk.tp0, wk.tph, wk.tp1, wk.sw, wk.s_v, wk.v_v
+    k1, k2, k3, k4, ytmp, dyn, st = wk.k1, wk.k2, wk.k3, wk.k4, wk.ytmp, wk.dyn, wk.st
+    force = sw.force_N
     next_q = 0
     while True:
         loaded = False
@@ -282,7 +285,7 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
                 next_q += 1
                 loaded = True
         if loaded:
-            time_part(tl, members, S, K, tp0, wk.s_v, wk.v_v, lanes, True)
+            time_part(tl, members, S, K, tp0, s_v, v_v, lanes, True)
         n_ending = 0
         n_busy = 0
         for l in range(W):
@@ -293,8 +296,8 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
             if observe_end:
                 for l in range(W):
                     active[l] = ending[l] and healthy[l]
-                rhs(yb, wk.k1, S, tp0, wk.sw, lanes, True)
-                _observe(tl, yb, members, active, S, K, tp0, wk.sw.force_N, wk.dyn, wk.st, mon, hist, record,
+                rhs(yb, k1, S, tp0, sw, lanes, True)
+                _observe(tl, yb, members, active, S, K, tp0, force, dyn, st, mon, hist, record,
                          lanes)
             for l in range(W):
                 if ending[l]:
@@ -313,11 +316,11 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
             active[l] = busy[l] and done[l] < todo[l]
             th[l] = tl[l] + 0.5 * dt
             t1[l] = tl[l] + dt
-        rhs(yb, wk.k1, S, tp0, wk.sw, lanes, True)
-        _observe(tl, yb, members, active, S, K, tp0, wk.sw.force_N, wk.dyn, wk.st, mon, hist, record, lanes)
-        time_part(th, members, S, K, tph, wk.s_v, wk.v_v, lanes, False)
-        time_part(t1, members, S, K, tp1, wk.s_v, wk.v_v, lanes, True)
-        rk4_step(yb, dt, S, tp0, tph, tp1, wk.sw, wk.k1, wk.k2, wk.k3, wk.k4, wk.ytmp, active, lanes)
+        rhs(yb, k1, S, tp0, sw, lanes, True)
+        _observe(tl, yb, members, active, S, K, tp0, force, dyn, st, mon, hist, record, lanes)
+        time_part(th, members, S, K, tph, s_v, v_v, lanes, False)
+        time_part(t1, members, S, K, tp1, s_v, v_v, lanes, True)
+        rk4_step(yb, dt, S, tp0, tph, tp1, sw, k1, k2, k3, k4, ytmp, active, lanes)
         for l in range(W):
             if active[l]:
                 tl[l] = t1[l]
