@@ -242,10 +242,34 @@ def _load_lane(l, b, y, t, n_steps, steps_left, mon, members, yb, tl, todo, done
     done[l] = 0
 
 
+class Lanes(NamedTuple):
+    """Per-lane bookkeeping of a block (W lanes)."""
+
+    members: np.ndarray         # (W,) int: member in the lane
+    todo: np.ndarray            # (W,) int: steps it takes in this call
+    done: np.ndarray            # (W,) int: steps taken
+    busy: np.ndarray            # (W,) bool: the lane holds a member not yet handed back
+    healthy: np.ndarray         # (W,) bool: not diverged
+    active: np.ndarray          # (W,) bool: steps this step
+    ending: np.ndarray          # (W,) bool: hands its member back now
+    tl: np.ndarray              # (W,) times (s)
+    th: np.ndarray              # (W,) t + dt / 2
+    t1: np.ndarray              # (W,) t + dt
+    yb: np.ndarray              # (n, W) states
+
+
 @nb.njit(cache=True, error_model="numpy")
-def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, queue, wk, lanes):
+def _make_lanes(n, W):
+    return Lanes(np.empty(W, dtype=np.int64), np.zeros(W, dtype=np.int64), np.zeros(W, dtype=np.int64),
+                 np.zeros(W, dtype=np.bool_), np.zeros(W, dtype=np.bool_), np.zeros(W, dtype=np.bool_),
+                 np.zeros(W, dtype=np.bool_), np.empty(W), np.empty(W), np.empty(W), np.empty((n, W)))
+
+
+@step_kernel
+def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, queue, wk, ln, lanes):
     """Integrate the members ``queue`` (in that order) through one block of W
-    lanes (W = the block width of ``wk``).
+    lanes (W = the block width of ``wk``; lane bookkeeping in ``ln``,
+    :class:`Lanes`).
 
     A lane whose member has taken its steps hands it back (state, time, steps
     left; observed once more at its final state if ``observe_end``) and takes
@@ -256,22 +280,12 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
     n = y.shape[1]
     W = wk.k1.shape[1]
     n_q = queue.shape[0]
-    members = np.empty(W, dtype=np.int64)
-    todo = np.zeros(W, dtype=np.int64)
-    done = np.zeros(W, dtype=np.int64)
-    busy = np.zeros(W, dtype=np.bool_)          # the lane holds a member not yet handed back
-    healthy = np.zeros(W, dtype=np.bool_)
-    active = np.zeros(W, dtype=np.bool_)
-    ending = np.zeros(W, dtype=np.bool_)
-    tl = np.empty(W)
-    th = np.empty(W)
-    t1 = np.empty(W)
-    yb = np.empty((n, W))
+    members, todo, done, busy, healthy = ln.members, ln.todo, ln.done, ln.busy, ln.healthy
+    active, ending, tl, th, t1, yb = ln.active, ln.ending, ln.tl, ln.th, ln.t1, ln.yb
     if n_q == 0:
         return
     for l in range(W):                          # idle lanes carry a copy of the first member, never handed back
         _load_lane(l, queue[0], y, t, n_steps, steps_left, mon, members, yb, tl, todo, done, healthy)
-    # the work tuples are unpacked once: each read of a tuple field in the loop would count a reference
     tp0, tph, tp1, sw, s_v, v_v = wk.tp0, wk.tph, wk.tp1, wk.sw, wk.s_v, wk.v_v
     k1, k2, k3, k4, ytmp, dyn, st = wk.k1, wk.k2, wk.k3, wk.k4, wk.ytmp, wk.dyn, wk.st
     force = sw.force_N
@@ -347,7 +361,7 @@ def _advance(y, t, n_steps, steps_left, dt, vehicle, bridge, effect, options, K,
         S = Tables(vehicle, bridge, effect, options)
         wk = _block_work(S, n, ne, width)
         _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end,
-                         queue[queue_start[k]:queue_start[k + 1]], wk, lanes)
+                         queue[queue_start[k]:queue_start[k + 1]], wk, _make_lanes(n, width), lanes)
 
 
 def block_width(batch: int, threads: int) -> int:
