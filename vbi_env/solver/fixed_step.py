@@ -25,8 +25,8 @@ import numba as nb
 import numpy as np
 
 from ..coupling.system import Tables
-from ..coupling.kernels import (LANES, effect_values, lanes_of, make_stage_work_jit, make_time_part_jit, rhs,
-                                step_kernel, time_part)
+from ..coupling.kernels import (LANES, effect_values, lane_count, lanes_of, make_stage_work_jit, make_time_part_jit,
+                                rhs, step_kernel, time_part)
 
 #: |state| above this (m, rad, m/s, modal units) is a blown-up run.
 DIVERGENCE_LIMIT = 1e3
@@ -145,7 +145,8 @@ def rk4_step(y, dt, S, tp0, tph, tp1, sw, k1, k2, k3, k4, ytmp, active, lanes):
     """One classical RK4 step of the block in place (lanes with ``active`` False
     keep their state).  ``k1`` must already hold ``rhs`` at (t, y) with ``tp0``,
     the residual loop solved there; stages 2-4 reuse its residual deflection."""
-    n, W = y.shape
+    n = y.shape[0]
+    W = lane_count(lanes, y.shape[1])
     h2 = 0.5 * dt
     for i in range(n):
         for l in range(W):
