@@ -374,7 +374,24 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
     u = sw.scratch[0]
     ud = sw.scratch[1]
     any_on = tp.any_on
-    for w in range(nw):
+    for w in range(nw if len(lanes) == 1 else 0):
+        # a lone member: the compression's sums in registers (as in rhs's springs)
+        a = road[w, 0]
+        r = road_rate[w, 0]
+        if any_on[w] != 0:
+            for j in range(nm):
+                qj = y[nq + j, 0]
+                a -= phi[w, j, 0] * qj
+                r -= phi[w, j, 0] * y[2 * nq + nm + j, 0] + dphi[w, j, 0] * xdot[w, 0] * qj
+        for c in range(bw_idx.shape[1]):
+            k = bw_idx[w, c]
+            val = bw_val[w, c]
+            a -= val * y[k, 0]
+            r -= val * y[nq + nm + k, 0]
+        f0 = P[w] + kt[w] * a + ct[w] * r
+        F0[w, 0] = f0
+        F[w, 0] = max(f0, 0.0) if unilateral else f0
+    for w in range(0 if len(lanes) == 1 else nw):
         for l in range(W):
             u[l] = road[w, l]
             ud[l] = road_rate[w, l]
@@ -479,7 +496,19 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
     # as one flat loop: over the lanes of a block, over the elements for a lone member
     ns = bs_idx.shape[0]
     ext, rate = sw.spring_N, sw.spring_rate
-    for e in range(ns):
+    for e in range(ns if len(lanes) == 1 else 0):
+        # a lone member sums in registers: its lane loops are gone, and sums kept in the
+        # arrays would chain through memory (same terms in the same order as a block's)
+        a = 0.0
+        r = 0.0
+        for c in range(bs_idx.shape[1]):
+            k = bs_idx[e, c]
+            val = bs_val[e, c]
+            a += val * y[k, 0]
+            r += val * y[off_v + k, 0]
+        ext[e, 0] = a
+        rate[e, 0] = r
+    for e in range(0 if len(lanes) == 1 else ns):
         ee, re = ext[e], rate[e]
         for l in range(W):
             ee[l] = 0.0
