@@ -206,6 +206,15 @@ make_stage_work_jit = nb.njit(cache=True)(make_stage_work)
 
 
 # ------------------------------------------------------------- time part
+@nb.njit(cache=True, inline="always")
+def _ix(i):
+    """An array index known to be >= 0, as unsigned: numba then emits no
+    negative-index wraparound for it (for indices loaded from arrays, LLVM
+    cannot prove the sign, and the wraparound code dominated the scalar
+    table lookups)."""
+    return np.uint64(i)
+
+
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 def _cell(x, inv_dx, n):
     """Cell index and fraction of ``x`` on the grid ``k dx``, k = 0..n-1
@@ -247,12 +256,13 @@ def vehicle_travel(t, members, K, s_out, v_out, a_out):
     nv = s_out.shape[0]
     n_seg, seg_t, seg_s, seg_v, seg_a, seg_g = K.n_seg, K.seg_t, K.seg_s, K.seg_v, K.seg_a, K.seg_g
     for l in range(t.shape[0]):
-        b = members[l]
+        b = _ix(members[l])
         tl = t[l]
         for v in range(nv):
             k = n_seg[b, v] - 1
-            while k > 0 and seg_t[b, v, k] > tl:
+            while k > 0 and seg_t[b, v, _ix(k)] > tl:
                 k -= 1
+            k = _ix(k)
             tau = tl - seg_t[b, v, k]
             g = seg_g[b, v, k]
             v0 = seg_v[b, v, k]
@@ -294,10 +304,10 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
     line = tp.line
     any_on = tp.any_on
     for w in range(nw):
-        veh = wheel_vehicle[w]
+        veh = _ix(wheel_vehicle[w])
         xi = wheel_xi[w]
         for l in range(W):
-            b = members[l]
+            b = _ix(members[l])
             d = direction[b, veh]
             x = x_entry[b, veh] + d * (s_v[veh, l] + xi)
             x_m[w, l] = x
@@ -317,26 +327,29 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
         else:
             for j in range(nm):
                 for l in range(W):
-                    i = cell[w, l]
+                    i = _ix(cell[w, l])
+                    i1 = _ix(cell[w, l] + 1)
                     f = frac[w, l]
                     on = on_[w, l]
-                    ln = line[l]
-                    phi[w, j, l] = on * ((1.0 - f) * phi_t[ln, i, j] + f * phi_t[ln, i + 1, j])
-                    dphi[w, j, l] = on * ((1.0 - f) * dphi_t[ln, i, j] + f * dphi_t[ln, i + 1, j])
+                    ln = _ix(line[l])
+                    phi[w, j, l] = on * ((1.0 - f) * phi_t[ln, i, j] + f * phi_t[ln, i1, j])
+                    dphi[w, j, l] = on * ((1.0 - f) * dphi_t[ln, i, j] + f * dphi_t[ln, i1, j])
         if nr > 0 and with_residual and on_somewhere:       # off the deck everywhere: psi unused
             for l in range(W):
                 i, f = _cell(x_m[w, l], inv_dr, npsi)
+                i0, i1 = _ix(i), _ix(i + 1)
                 on = on_[w, l]
-                ln = line[l]
+                ln = _ix(line[l])
                 for m in range(nr):
-                    psi[w, m, l] = on * ((1.0 - f) * psi_t[ln, i, m] + f * psi_t[ln, i + 1, m])
+                    psi[w, m, l] = on * ((1.0 - f) * psi_t[ln, i0, m] + f * psi_t[ln, i1, m])
         for l in range(W):
-            b = members[l]
-            tr = wheel_track[b, w]
+            b = _ix(members[l])
+            tr = _ix(wheel_track[b, w])
             i, f = _grid_cell(x_m[w, l], inv_road, road_k0[b], n_road)
-            u = road_row[b]
-            road_m[w, l] = (1.0 - f) * road_r[u, tr, i] + f * road_r[u, tr, i + 1]
-            road_rate[w, l] = xdot[w, l] * ((1.0 - f) * road_rp[u, tr, i] + f * road_rp[u, tr, i + 1])
+            i0, i1 = _ix(i), _ix(i + 1)
+            u = _ix(road_row[b])
+            road_m[w, l] = (1.0 - f) * road_r[u, tr, i0] + f * road_r[u, tr, i1]
+            road_rate[w, l] = xdot[w, l] * ((1.0 - f) * road_rp[u, tr, i0] + f * road_rp[u, tr, i1])
 
 
 # ------------------------------------------------------------ wheel forces
@@ -386,8 +399,8 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
         for c in range(bw_idx.shape[1]):
             k = bw_idx[w, c]
             val = bw_val[w, c]
-            a -= val * y[k, 0]
-            r -= val * y[nq + nm + k, 0]
+            a -= val * y[_ix(k), 0]
+            r -= val * y[_ix(nq + nm + k), 0]
         f0 = P[w] + kt[w] * a + ct[w] * r
         F0[w, 0] = f0
         F[w, 0] = max(f0, 0.0) if unilateral else f0
@@ -405,8 +418,8 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
         for c in range(bw_idx.shape[1]):
             k = bw_idx[w, c]
             val = bw_val[w, c]
-            zk = y[k]
-            vk = y[nq + nm + k]
+            zk = y[_ix(k)]
+            vk = y[_ix(nq + nm + k)]
             for l in range(W):
                 u[l] -= val * zk[l]
                 ud[l] -= val * vk[l]
@@ -440,7 +453,7 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
     acc = sw.g_sum
     acc[:, :] = 0.0
     for a in range(n_act):
-        _add_wheel(acc, psi, F, act[a], W)
+        _add_wheel(acc, psi, F, _ix(act[a]), W)
     for it in range(O.n_iter):
         more = it + 1 < O.n_iter
         for m in range(nr):
@@ -449,7 +462,7 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
         if more:
             acc[:, :] = 0.0
         for a in range(n_act):
-            w = act[a]
+            w = _ix(act[a])
             for l in range(W):
                 u[l] = 0.0
             for m in range(nr):
@@ -488,7 +501,7 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
     off_v = nq + nm
     for i in range(nq):
         lg = long_gen[i]
-        av = accel[dof_vehicle[i]]
+        av = accel[_ix(dof_vehicle[i])]
         gi = gen[i]
         for l in range(W):
             gi[l] = lg * av[l]
@@ -504,8 +517,8 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
         for c in range(bs_idx.shape[1]):
             k = bs_idx[e, c]
             val = bs_val[e, c]
-            a += val * y[k, 0]
-            r += val * y[off_v + k, 0]
+            a += val * y[_ix(k), 0]
+            r += val * y[_ix(off_v + k), 0]
         ext[e, 0] = a
         rate[e, 0] = r
     for e in range(0 if len(lanes) == 1 else ns):
@@ -516,8 +529,8 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
         for c in range(bs_idx.shape[1]):
             k = bs_idx[e, c]
             val = bs_val[e, c]
-            yk = y[k]
-            vk = y[off_v + k]
+            yk = y[_ix(k)]
+            vk = y[_ix(off_v + k)]
             for l in range(W):
                 ee[l] += val * yk[l]
                 re[l] += val * vk[l]
@@ -528,7 +541,7 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
     for e in range(ns):
         fe = ext[e]
         for c in range(bs_idx.shape[1]):
-            k = bs_idx[e, c]
+            k = _ix(bs_idx[e, c])
             val = bs_val[e, c]
             gk = gen[k]
             for l in range(W):
@@ -538,7 +551,7 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
         Fw = F[w]
         for c in range(bw_idx.shape[1]):
             val = bw_val[w, c]
-            gk = gen[bw_idx[w, c]]
+            gk = gen[_ix(bw_idx[w, c])]
             for l in range(W):
                 gk[l] += val * (Fw[l] - P)
     for i in range(nq):
@@ -599,16 +612,17 @@ def effect_values(y, members, S, K, tp, F, dyn, stat, lanes):
             on = tp.on[w, l]
             if on == 0.0:
                 continue
-            line = K.wheel_line[members[l], w]
-            i = tp.cell[w, l]
+            line = _ix(K.wheel_line[members[l], w])
+            i = _ix(tp.cell[w, l])
+            i1 = _ix(tp.cell[w, l] + 1)
             f = tp.frac[w, l]
             a = F[w, l] * (1.0 - f)
             c = F[w, l] * f
             pa = P * (1.0 - f)
             pc = P * f
             for e in range(ne):
-                dyn[e, l] += a * res[line, i, e] + c * res[line, i + 1, e]
-                stat[e, l] += pa * inf[line, i, e] + pc * inf[line, i + 1, e]
+                dyn[e, l] += a * res[line, i, e] + c * res[line, i1, e]
+                stat[e, l] += pa * inf[line, i, e] + pc * inf[line, i1, e]
 
 
 # ------------------------------------------------------------- cost model
