@@ -188,3 +188,13 @@ def test_vector_env_records_selected_members(sc, tmp_path):
     assert infos["final_info"][1]["recording"].endswith("m1-0.rrd")
     assert "recording" not in infos["final_info"][0]
     assert (tmp_path / "m1-0.rrd").stat().st_size > 1000
+
+
+def test_many_members_share_one_road_row_in_the_size_check():
+    """The road-table guard counts the members' one shared road row, not a row per member:
+    1500 members of the default episode need ~20 MB of road tables (a per-member count
+    claimed 29 GB and refused the env), and they do share one row."""
+    env = CrossingVectorEnv(SCENARIO, num_envs=1500, control_interval=0.1)
+    kin = env.episodes.system.kin
+    assert kin.road_r.shape[0] == 1
+    assert kin.road_r.nbytes + kin.road_rp.nbytes < 1e8

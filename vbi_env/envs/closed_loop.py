@@ -53,7 +53,7 @@ SEGMENT_FIELDS = ("seg_t", "seg_s", "seg_v", "seg_a", "seg_g")
 MAX_TIME_LIMIT_S = 36_000.0       # s of simulated time per episode
 MAX_TRAVEL_MARGIN_M = 100_000.0   # m of road sampled beyond the nominal travel
 MAX_EPISODE_STEPS = 1_000_000     # control intervals per episode (time limit / control interval)
-MAX_ROAD_TABLE_BYTES = 8e9        # road heights and slopes of all members (2 tracks, float64, every 5 mm)
+MAX_ROAD_TABLE_BYTES = 8e9        # road heights and slopes of the members' shared row (2 tracks, float64, every 5 mm)
 ROAD_TABLE_BYTES_PER_M = 2 * 2 * 8 / 0.005
 
 
@@ -92,19 +92,20 @@ def check_arguments(dt_s: float, control_interval, max_accel, v_min_kmh, v_max_k
                      env_number("max_jerk", max_jerk, optional=True, gt=0.0))
 
 
-def check_episode_size(batch: int, control_interval_s: float, time_limit_s: float, road_m: float,
-                       causes: str) -> None:
+def check_episode_size(control_interval_s: float, time_limit_s: float, road_m: float, causes: str) -> None:
     """ValueError when the derived episode is too large to allocate: more than
     :data:`MAX_EPISODE_STEPS` control intervals, or road tables beyond
-    :data:`MAX_ROAD_TABLE_BYTES`; ``causes`` names the arguments and values that set them."""
+    :data:`MAX_ROAD_TABLE_BYTES` (one road row of ``road_m``: the members share
+    it, so their number does not count); ``causes`` names the arguments and
+    values that set them."""
     steps = time_limit_s / control_interval_s
     if steps > MAX_EPISODE_STEPS:
         raise ValueError(f"control_interval = {control_interval_s:g}, {causes}: an episode of {time_limit_s:g} s "
                          f"would take {steps:.3g} steps, expected at most {MAX_EPISODE_STEPS}")
-    need = batch * road_m * ROAD_TABLE_BYTES_PER_M
+    need = road_m * ROAD_TABLE_BYTES_PER_M
     if need > MAX_ROAD_TABLE_BYTES:
-        raise ValueError(f"{causes}: the closed-loop road of {road_m:.4g} m per member x {batch} members needs "
-                         f"{need / 1e9:.3g} GB of tables, expected at most {MAX_ROAD_TABLE_BYTES / 1e9:g} GB")
+        raise ValueError(f"{causes}: the closed-loop road of {road_m:.4g} m needs {need / 1e9:.3g} GB of tables, "
+                         f"expected at most {MAX_ROAD_TABLE_BYTES / 1e9:g} GB")
 
 
 class StepResult(NamedTuple):
@@ -201,8 +202,7 @@ class CrossingEpisodes:
                   else f"v_min_kmh = {v_min_kmh!r}, max_entry_delay_s = {max_entry_delay_s!r} (they set time_limit_s)")
         if args.travel_margin_m is not None:
             causes = f"travel_margin_m = {travel_margin_m!r}, {causes}"
-        check_episode_size(self.B, self.control_interval, self.time_limit_s, self.s_bound + self.travel_margin_m,
-                           causes)
+        check_episode_size(self.control_interval, self.time_limit_s, self.s_bound + self.travel_margin_m, causes)
         if args.time_limit_s is None and self.control_interval > self.time_limit_s:
             raise ValueError(f"control_interval = {control_interval!r}: expected a number <= {self.time_limit_s:g} "
                              f"(the episode's time limit, s)")
