@@ -387,46 +387,48 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
     u = sw.scratch[0]
     ud = sw.scratch[1]
     any_on = tp.any_on
-    for w in range(nw if len(lanes) == 1 else 0):
+    if len(lanes) == 1:
         # a lone member: the compression's sums in registers (as in rhs's springs)
-        a = road[w, 0]
-        r = road_rate[w, 0]
-        if any_on[w] != 0:
-            for j in range(nm):
-                qj = y[nq + j, 0]
-                a -= phi[w, j, 0] * qj
-                r -= phi[w, j, 0] * y[2 * nq + nm + j, 0] + dphi[w, j, 0] * xdot[w, 0] * qj
-        for c in range(bw_idx.shape[1]):
-            k = bw_idx[w, c]
-            val = bw_val[w, c]
-            a -= val * y[_ix(k), 0]
-            r -= val * y[_ix(nq + nm + k), 0]
-        f0 = P[w] + kt[w] * a + ct[w] * r
-        F0[w, 0] = f0
-        F[w, 0] = max(f0, 0.0) if unilateral else f0
-    for w in range(0 if len(lanes) == 1 else nw):
-        for l in range(W):
-            u[l] = road[w, l]
-            ud[l] = road_rate[w, l]
-        if any_on[w] != 0:          # else phi = dphi = 0: the deck terms vanish
-            for j in range(nm):
-                qj = y[nq + j]
-                vj = y[2 * nq + nm + j]
-                for l in range(W):
-                    u[l] -= phi[w, j, l] * qj[l]
-                    ud[l] -= phi[w, j, l] * vj[l] + dphi[w, j, l] * xdot[w, l] * qj[l]
-        for c in range(bw_idx.shape[1]):
-            k = bw_idx[w, c]
-            val = bw_val[w, c]
-            zk = y[_ix(k)]
-            vk = y[_ix(nq + nm + k)]
+        for w in range(nw):
+            a = road[w, 0]
+            r = road_rate[w, 0]
+            if any_on[w] != 0:
+                for j in range(nm):
+                    qj = y[nq + j, 0]
+                    a -= phi[w, j, 0] * qj
+                    r -= phi[w, j, 0] * y[2 * nq + nm + j, 0] + dphi[w, j, 0] * xdot[w, 0] * qj
+            for c in range(bw_idx.shape[1]):
+                k = bw_idx[w, c]
+                val = bw_val[w, c]
+                a -= val * y[_ix(k), 0]
+                r -= val * y[_ix(nq + nm + k), 0]
+            f0 = P[w] + kt[w] * a + ct[w] * r
+            F0[w, 0] = f0
+            F[w, 0] = max(f0, 0.0) if unilateral else f0
+    else:
+        for w in range(nw):
             for l in range(W):
-                u[l] -= val * zk[l]
-                ud[l] -= val * vk[l]
-        for l in range(W):
-            f0 = P[w] + kt[w] * u[l] + ct[w] * ud[l]
-            F0[w, l] = f0
-            F[w, l] = max(f0, 0.0) if unilateral else f0
+                u[l] = road[w, l]
+                ud[l] = road_rate[w, l]
+            if any_on[w] != 0:          # else phi = dphi = 0: the deck terms vanish
+                for j in range(nm):
+                    qj = y[nq + j]
+                    vj = y[2 * nq + nm + j]
+                    for l in range(W):
+                        u[l] -= phi[w, j, l] * qj[l]
+                        ud[l] -= phi[w, j, l] * vj[l] + dphi[w, j, l] * xdot[w, l] * qj[l]
+            for c in range(bw_idx.shape[1]):
+                k = bw_idx[w, c]
+                val = bw_val[w, c]
+                zk = y[_ix(k)]
+                vk = y[_ix(nq + nm + k)]
+                for l in range(W):
+                    u[l] -= val * zk[l]
+                    ud[l] -= val * vk[l]
+            for l in range(W):
+                f0 = P[w] + kt[w] * u[l] + ct[w] * ud[l]
+                F0[w, l] = f0
+                F[w, l] = max(f0, 0.0) if unilateral else f0
     if nr == 0:
         return
     ures = sw.ures_m
@@ -509,31 +511,33 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
     # as one flat loop: over the lanes of a block, over the elements for a lone member
     ns = bs_idx.shape[0]
     ext, rate = sw.spring_N, sw.spring_rate
-    for e in range(ns if len(lanes) == 1 else 0):
+    if len(lanes) == 1:
         # a lone member sums in registers: its lane loops are gone, and sums kept in the
         # arrays would chain through memory (same terms in the same order as a block's)
-        a = 0.0
-        r = 0.0
-        for c in range(bs_idx.shape[1]):
-            k = bs_idx[e, c]
-            val = bs_val[e, c]
-            a += val * y[_ix(k), 0]
-            r += val * y[_ix(off_v + k), 0]
-        ext[e, 0] = a
-        rate[e, 0] = r
-    for e in range(0 if len(lanes) == 1 else ns):
-        ee, re = ext[e], rate[e]
-        for l in range(W):
-            ee[l] = 0.0
-            re[l] = 0.0
-        for c in range(bs_idx.shape[1]):
-            k = bs_idx[e, c]
-            val = bs_val[e, c]
-            yk = y[_ix(k)]
-            vk = y[_ix(off_v + k)]
+        for e in range(ns):
+            a = 0.0
+            r = 0.0
+            for c in range(bs_idx.shape[1]):
+                k = bs_idx[e, c]
+                val = bs_val[e, c]
+                a += val * y[_ix(k), 0]
+                r += val * y[_ix(off_v + k), 0]
+            ext[e, 0] = a
+            rate[e, 0] = r
+    else:
+        for e in range(ns):
+            ee, re = ext[e], rate[e]
             for l in range(W):
-                ee[l] += val * yk[l]
-                re[l] += val * vk[l]
+                ee[l] = 0.0
+                re[l] = 0.0
+            for c in range(bs_idx.shape[1]):
+                k = bs_idx[e, c]
+                val = bs_val[e, c]
+                yk = y[_ix(k)]
+                vk = y[_ix(off_v + k)]
+                for l in range(W):
+                    ee[l] += val * yk[l]
+                    re[l] += val * vk[l]
     for e in range(ns):
         for l in range(W):
             ext[e, l] = (spring_k[e] * ext[e, l] + spring_c[e] * rate[e, l]
