@@ -22,6 +22,7 @@ file/line of every key); :class:`Table` reads a checked value per key.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import pathlib
@@ -481,12 +482,20 @@ def _score(w: Where, value) -> float:
 
 
 # ============================================================ other inputs
-def env_count(name: str, value, minimum: int = 1) -> int:
-    """An env/API count (``num_envs``): an int >= ``minimum``; ValueError naming the argument."""
+@contextlib.contextmanager
+def env_errors():
+    """Env and API arguments fail with a ValueError (gymnasium's convention), not
+    the ScenarioError of the checks they reuse: the same one-line message."""
     try:
-        return integer(Where(name), value, ge=minimum)
+        yield
     except ScenarioError as exc:
         raise ValueError(str(exc)) from None
+
+
+def env_count(name: str, value, minimum: int = 1) -> int:
+    """An env/API count (``num_envs``): an int >= ``minimum``; ValueError naming the argument."""
+    with env_errors():
+        return integer(Where(name), value, ge=minimum)
 
 
 def env_number(name: str, value, *, optional: bool = False, **bounds) -> float | None:
@@ -494,18 +503,14 @@ def env_number(name: str, value, *, optional: bool = False, **bounds) -> float |
     ValueError naming the argument: ``max_accel = nan: expected a number > 0``."""
     if optional and value is None:
         return None
-    try:
+    with env_errors():
         return number(Where(name), value, **bounds)
-    except ScenarioError as exc:
-        raise ValueError(str(exc)) from None
 
 
 def env_flag(name: str, value) -> bool:
     """An env/API switch (``randomize``): True or False (numpy's bool too); ValueError naming the argument."""
-    try:
+    with env_errors():
         return boolean(Where(name), bool(value) if isinstance(value, np.bool_) else value)
-    except ScenarioError as exc:
-        raise ValueError(str(exc)) from None
 
 
 def env_seed(value, count: int | None = None):
@@ -514,15 +519,13 @@ def env_seed(value, count: int | None = None):
     if value is None:
         return None
     w = Where("seed")
-    try:
+    with env_errors():
         if count is not None and isinstance(value, (list, tuple, np.ndarray)):
             seeds = list(value)
             if len(seeds) != count:
                 raise w.error(value, f"None, an integer >= 0 or a list of {count} of them (one per member)")
             return [integer(w.at(i), s, ge=0) for i, s in enumerate(seeds)]
         return integer(w, value, ge=0)
-    except ScenarioError as exc:
-        raise ValueError(str(exc)) from None
 
 
 def env_options(options) -> None:

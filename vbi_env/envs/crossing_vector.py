@@ -25,8 +25,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..validation import Where, env_action, env_count, env_options, env_seed, integer, output_path
-from ..errors import ScenarioError
+from ..validation import Where, env_action, env_count, env_errors, env_options, env_seed, integer, output_path
 from .closed_loop import CrossingEpisodes
 from .crossing import member_info, record_replay
 
@@ -127,10 +126,8 @@ def _members(name: str, value, n: int) -> tuple:
         value = (value,)
     if not isinstance(value, (list, tuple, range, np.ndarray)):
         raise ValueError(f"{name} = {value!r}: expected a list of member indices in [0, {n - 1}]")
-    try:
+    with env_errors():
         return tuple(dict.fromkeys(integer(Where(name).at(i), m, ge=0, lt=n) for i, m in enumerate(value)))
-    except ScenarioError as exc:
-        raise ValueError(str(exc)) from None
 
 
 def _sb3_base():
