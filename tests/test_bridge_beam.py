@@ -111,7 +111,12 @@ def test_sparse_shift_invert_modes_match_a_dense_solve(spans, n_modes):
     b = BeamBridge(spans, EI, M, n_modes=n_modes, use_cache=False)
     omega, full = dense_inverse_pencil_modes(b, n_modes)
     np.testing.assert_allclose(b.omega, omega, rtol=1e-10)
-    np.testing.assert_allclose(b._modes_full, full, rtol=0, atol=1e-10)     # shapes scaled to max |w| = 1
+    # shapes scaled to max |w| = 1.  A shape is only determined as well as its eigenvalue is separated
+    # from the others (sin(angle) <= residual / gap): the tolerance grows with lambda / gap
+    lam = omega**2
+    gap = np.array([np.min(np.abs(np.delete(lam, j) - lam[j])) if n_modes > 1 else lam[j] for j in range(n_modes)])
+    atol = 1e-10 * np.maximum(1.0, lam / gap)
+    np.testing.assert_array_less(np.abs(b._modes_full - full).max(axis=0), atol)
     # backward error: the residual is rounding noise of the product |K| |phi| (supported rows carry reactions)
     f = b._mesh.free_dofs
     residual = (b._K @ b._modes_full - (b._M @ b._modes_full) * b.omega**2)[f]

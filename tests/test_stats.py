@@ -89,6 +89,21 @@ def test_distribution_moments():
     assert sum(counts.values()) == 3000 and all(abs(k - 1000) < 3 * math.sqrt(3000 * 2 / 9) for k in counts.values())
 
 
+def test_gumbel_characteristic_any_scale_and_round_off_spread():
+    """The fit does not depend on the units: a Gumbel sample of spread 1e-9 about
+    1e6 gives the closed-form value (the unscaled ML fit overflows there), and
+    values equal up to round-off (a linear response scaled by a drawn load) get
+    no fit rather than an error."""
+    mu, beta = 1.0e6, 1.0e-3
+    z = np.random.default_rng(3).gumbel(0.0, 1.0, 5000)
+    want_z = -math.log(-math.log(0.95))
+    got = gumbel_characteristic(mu + beta * z)
+    assert (got["value"] - mu) / beta == pytest.approx(want_z, rel=5e-2)
+    assert got["scale"] == pytest.approx(beta, rel=5e-2)
+    flat = 1.0137 * (1.0 + 2.2e-16 * np.random.default_rng(4).integers(-2, 3, 12))
+    assert gumbel_characteristic(flat)["value"] is None
+
+
 def test_gumbel_characteristic_closed_form():
     """On a large Gumbel sample the fitted 5 % value is the closed form
     x = mu - beta ln(-ln 0.95); negative maxima keep their sign."""

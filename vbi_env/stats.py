@@ -265,12 +265,20 @@ def _bootstrap_rng(seed: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(BOOTSTRAP_STREAM,)))
 
 
+#: Relative spread of per-run values below which they count as one value (no fit).
+SPREAD_RTOL = 1e-12
+
+
 def gumbel_characteristic(values) -> dict:
     """Gumbel (maxima) fit of per-crossing maxima and the value exceeded with
     probability :data:`CHARACTERISTIC_EXCEEDANCE` per crossing.
 
     Negative maxima (median < 0) are fitted on their magnitudes; ``value``
-    carries the sign back.  Fewer than 3 distinct values: ``value`` None.
+    carries the sign back.  Fewer than 3 distinct values, or a spread within
+    :data:`SPREAD_RTOL` of the values (round-off, e.g. a linear response that
+    scales with the drawn load): ``value`` None.  The fit runs on the
+    standardised values (Gumbel is a location-scale family, so the fit is the
+    same), which keeps it well scaled whatever the units.
     """
     import scipy.stats as st
 
@@ -281,9 +289,11 @@ def gumbel_characteristic(values) -> dict:
            "method": "Gumbel maxima fit (scipy.stats.gumbel_r.fit, maximum likelihood) of the per-run values",
            "exceedance_probability": CHARACTERISTIC_EXCEEDANCE,
            "return_period_runs": 1.0 / CHARACTERISTIC_EXCEEDANCE}
-    if x.size < 3 or np.ptp(x) == 0:
+    if x.size < 3 or len(np.unique(x)) < 3 or np.ptp(x) <= SPREAD_RTOL * np.max(np.abs(x)):
         return out
-    loc, scale = st.gumbel_r.fit(sign * x)
+    centre, spread = float(np.mean(sign * x)), float(np.std(x))
+    loc_z, scale_z = st.gumbel_r.fit((sign * x - centre) / spread)
+    loc, scale = centre + spread * loc_z, spread * scale_z
     value = st.gumbel_r.ppf(1.0 - CHARACTERISTIC_EXCEEDANCE, loc, scale)
     out.update(value=float(sign * value), loc=float(sign * loc), scale=float(scale))
     return out
