@@ -325,23 +325,33 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
                     phi[w, j, l] = 0.0
                     dphi[w, j, l] = 0.0
         else:
-            for j in range(nm):
-                for l in range(W):
+            # the lookups are scalar gathers: only the lanes with the wheel on the deck do them
+            # (in a block of members at other speeds and entry times, a wheel on the deck in
+            # some lane is on it in ~1 lane of 4)
+            for l in range(W):
+                if on_[w, l] != 0.0:
                     i = _ix(cell[w, l])
                     i1 = _ix(cell[w, l] + 1)
                     f = frac[w, l]
-                    on = on_[w, l]
                     ln = _ix(line[l])
-                    phi[w, j, l] = on * ((1.0 - f) * phi_t[ln, i, j] + f * phi_t[ln, i1, j])
-                    dphi[w, j, l] = on * ((1.0 - f) * dphi_t[ln, i, j] + f * dphi_t[ln, i1, j])
+                    for j in range(nm):
+                        phi[w, j, l] = (1.0 - f) * phi_t[ln, i, j] + f * phi_t[ln, i1, j]
+                        dphi[w, j, l] = (1.0 - f) * dphi_t[ln, i, j] + f * dphi_t[ln, i1, j]
+                else:
+                    for j in range(nm):
+                        phi[w, j, l] = 0.0
+                        dphi[w, j, l] = 0.0
         if nr > 0 and with_residual and on_somewhere:       # off the deck everywhere: psi unused
             for l in range(W):
-                i, f = _cell(x_m[w, l], inv_dr, npsi)
-                i0, i1 = _ix(i), _ix(i + 1)
-                on = on_[w, l]
-                ln = _ix(line[l])
-                for m in range(nr):
-                    psi[w, m, l] = on * ((1.0 - f) * psi_t[ln, i0, m] + f * psi_t[ln, i1, m])
+                if on_[w, l] != 0.0:
+                    i, f = _cell(x_m[w, l], inv_dr, npsi)
+                    i0, i1 = _ix(i), _ix(i + 1)
+                    ln = _ix(line[l])
+                    for m in range(nr):
+                        psi[w, m, l] = (1.0 - f) * psi_t[ln, i0, m] + f * psi_t[ln, i1, m]
+                else:
+                    for m in range(nr):
+                        psi[w, m, l] = 0.0
         for l in range(W):
             b = _ix(members[l])
             tr = _ix(wheel_track[b, w])
