@@ -43,6 +43,7 @@ from typing import NamedTuple
 
 import numba as nb
 import numpy as np
+from numba.core.compiler import Compiler
 
 #: LLVM fast-math flags of the kernels: none.  Without contraction (FMA) and
 #: reassociation, scalar and SIMD code round identically, so a member's result
@@ -71,13 +72,31 @@ def lane_count(lanes, n):
         return 1
     return n
 
+class NoAliasPipeline(Compiler):
+    """numba's default compiler pipeline with its ``noalias`` flag set: every
+    array argument of the function is an LLVM ``noalias`` pointer (no array the
+    function writes is reached through another argument).  LLVM then drops the
+    run-time overlap checks of the short lane loops and keeps loaded values in
+    registers across stores.  The flag changes no arithmetic: results are
+    bit-identical with and without it."""
+
+    def define_pipelines(self):
+        self.state.flags.noalias = True
+        return super().define_pipelines()
+
+
 #: Decorator of the per-step kernels (called several times per step and
-#: member): compiled without numba's reference counting.  With it, every call
-#: of a function taking the table tuples increfs and decrefs each of their ~80
-#: arrays (atomic operations, ~2 us per right-hand side of a lone member, the
-#: largest cost of a lone step).  The kernels only index arrays their callers
-#: own and allocate none, so the counts have nothing to protect.
-step_kernel = nb.njit(cache=True, _nrt=False, error_model="numpy", fastmath=FAST)
+#: member), compiled
+#:
+#: * without numba's reference counting: with it, every call of a function
+#:   taking the table tuples increfs and decrefs each of their ~80 arrays
+#:   (atomic operations, ~2 us per right-hand side of a lone member, the
+#:   largest cost of a lone step).  The kernels only index arrays their callers
+#:   own and allocate none, so the counts have nothing to protect;
+#: * with ``noalias`` arguments (:class:`NoAliasPipeline`): the arrays a kernel
+#:   writes (state slopes, time parts, scratch, monitor, lanes) are distinct
+#:   allocations, never views of another argument of the same call.
+step_kernel = nb.njit(cache=True, _nrt=False, error_model="numpy", fastmath=FAST, pipeline_class=NoAliasPipeline)
 
 _LN2 = 0.6931471805599453
 _INV_LN2 = 1.4426950408889634
