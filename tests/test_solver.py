@@ -188,3 +188,49 @@ def test_both_signs_of_an_effect_at_crawl_speed():
         assert part["front_axle_x_m"][0] == pytest.approx(arg, abs=0.02 * bridge.length_m)
     assert e["positive"]["static_extreme"] > 0 > e["negative"]["static_extreme"]
     assert r.objective == pytest.approx(e["negative"]["daf"])        # the objective names one side
+
+
+def _run(system, tail_bridge_only):
+    from vbi_env.solver.fixed_step import Monitor, advance
+
+    y, t, left = system.initial_state(), system.t0_s.copy(), system.n_steps.copy()
+    mon = Monitor.empty(system.batch_size, len(system.effects), system.n_wheels)
+    advance(system, y, t, int(left.max()), left, mon, observe_end=True, tail_bridge_only=tail_bridge_only)
+    return y, t, left, mon
+
+
+@pytest.mark.parametrize("n_members", [1, 2 * LANES + 3])
+def test_bridge_only_tail_keeps_every_output(beam, n_members):
+    """Once all wheels have left the deck for good, integrating the bridge's free vibration alone
+    gives every monitor output (effect extremes and their times, wheel-force extremes, lift-off)
+    and the bridge's final state bit for bit; only the vehicles' rows stay at the hand-over.
+    Lone and in refilled blocks, with members of other speeds and entry times."""
+    sc = with_overrides(beam, {"free_vibration": 0.6})
+    members = [with_overrides(sc, {"vehicles.0.speed_kmh": 25 + 1.7 * k, "vehicles.1.entry_time": 0.05 * k})
+               for k in range(n_members)]
+    system = assemble(members)
+    y0, t0, left0, m0 = _run(system, False)
+    y1, t1, left1, m1 = _run(system, True)
+    for name in ("dyn_max", "dyn_min", "st_max", "st_min", "dyn_max_t", "dyn_min_t", "st_max_t", "st_min_t",
+                 "force_max_N", "force_min_N", "lift_off", "last_dyn", "last_st"):
+        np.testing.assert_array_equal(getattr(m1, name), getattr(m0, name), err_msg=name)
+    assert np.all(np.isnan(m1.diverged_at)) and np.array_equal(t1, t0) and np.all(left1 == 0) and np.all(left0 == 0)
+    nq, nm = system.tables.vehicle.minv.shape[0], system.tables.bridge.omega.shape[0]
+    rows = np.r_[nq:nq + nm, 2 * nq + nm:2 * nq + 2 * nm]
+    np.testing.assert_array_equal(y1[:, rows], y0[:, rows])
+    vehicle_rows = np.r_[0:nq, nq + nm:2 * nq + nm]
+    assert np.all(np.any(y1[:, vehicle_rows] != y0[:, vehicle_rows], axis=1))     # the tail was taken by all
+
+
+def test_bridge_only_tail_with_a_vehicle_braking_past_the_deck(beam):
+    """A speed profile that brakes on and past the deck: the tail waits for each vehicle's last
+    travel segment (a constant-deceleration segment would, extrapolated, turn the vehicle round),
+    and every output is the same as the whole-state integration's."""
+    sc = with_overrides(beam, {"free_vibration": 0.6, "vehicles.0.speed_profile": [[-5.0, 70.0], [20.0, 70.0],
+                                                                                  [70.0, 25.0]]})
+    system = assemble([sc, with_overrides(sc, {"vehicles.1.entry_time": 0.4})])
+    _, t0, _, m0 = _run(system, False)
+    _, t1, _, m1 = _run(system, True)
+    for name in ("dyn_max", "dyn_min", "dyn_max_t", "dyn_min_t", "st_max", "force_max_N", "force_min_N"):
+        np.testing.assert_array_equal(getattr(m1, name), getattr(m0, name), err_msg=name)
+    assert np.array_equal(t1, t0)

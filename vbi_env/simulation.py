@@ -355,7 +355,10 @@ def run_system(system: CoupledSystem, record_history: bool = False):
     monitor = Monitor.empty(B, len(system.effects), system.n_wheels)
     history = (History.empty(B, int(steps_left.max()) + 1, system.n_state, system.n_wheels,
                              len(system.effects)) if record_history else None)
-    advance(system, y, t, int(steps_left.max()), steps_left, monitor, history, observe_end=True)
+    # without a history nothing reads the vehicles once they have left the deck: the free vibration
+    # after it integrates the bridge alone (the same extremes, bit for bit)
+    advance(system, y, t, int(steps_left.max()), steps_left, monitor, history, observe_end=True,
+            tail_bridge_only=not record_history)
     return monitor, history
 
 

@@ -226,7 +226,7 @@ make_stage_work_jit = nb.njit(cache=True)(make_stage_work)
 
 # ------------------------------------------------------------- time part
 @nb.njit(cache=True, inline="always")
-def _ix(i):
+def ix(i):
     """An array index known to be >= 0, as unsigned: numba then emits no
     negative-index wraparound for it (for indices loaded from arrays, LLVM
     cannot prove the sign, and the wraparound code dominated the scalar
@@ -275,13 +275,13 @@ def vehicle_travel(t, members, K, s_out, v_out, a_out):
     nv = s_out.shape[0]
     n_seg, seg_t, seg_s, seg_v, seg_a, seg_g = K.n_seg, K.seg_t, K.seg_s, K.seg_v, K.seg_a, K.seg_g
     for l in range(t.shape[0]):
-        b = _ix(members[l])
+        b = ix(members[l])
         tl = t[l]
         for v in range(nv):
             k = n_seg[b, v] - 1
-            while k > 0 and seg_t[b, v, _ix(k)] > tl:
+            while k > 0 and seg_t[b, v, ix(k)] > tl:
                 k -= 1
-            k = _ix(k)
+            k = ix(k)
             tau = tl - seg_t[b, v, k]
             g = seg_g[b, v, k]
             v0 = seg_v[b, v, k]
@@ -323,10 +323,10 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
     line = tp.line
     any_on = tp.any_on
     for w in range(nw):
-        veh = _ix(wheel_vehicle[w])
+        veh = ix(wheel_vehicle[w])
         xi = wheel_xi[w]
         for l in range(W):
-            b = _ix(members[l])
+            b = ix(members[l])
             d = direction[b, veh]
             x = x_entry[b, veh] + d * (s_v[veh, l] + xi)
             x_m[w, l] = x
@@ -349,10 +349,10 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
             # some lane is on it in ~1 lane of 4)
             for l in range(W):
                 if on_[w, l] != 0.0:
-                    i = _ix(cell[w, l])
-                    i1 = _ix(cell[w, l] + 1)
+                    i = ix(cell[w, l])
+                    i1 = ix(cell[w, l] + 1)
                     f = frac[w, l]
-                    ln = _ix(line[l])
+                    ln = ix(line[l])
                     for j in range(nm):
                         phi[w, j, l] = (1.0 - f) * phi_t[ln, i, j] + f * phi_t[ln, i1, j]
                         dphi[w, j, l] = (1.0 - f) * dphi_t[ln, i, j] + f * dphi_t[ln, i1, j]
@@ -364,19 +364,19 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
             for l in range(W):
                 if on_[w, l] != 0.0:
                     i, f = _cell(x_m[w, l], inv_dr, npsi)
-                    i0, i1 = _ix(i), _ix(i + 1)
-                    ln = _ix(line[l])
+                    i0, i1 = ix(i), ix(i + 1)
+                    ln = ix(line[l])
                     for m in range(nr):
                         psi[w, m, l] = (1.0 - f) * psi_t[ln, i0, m] + f * psi_t[ln, i1, m]
                 else:
                     for m in range(nr):
                         psi[w, m, l] = 0.0
         for l in range(W):
-            b = _ix(members[l])
-            tr = _ix(wheel_track[b, w])
+            b = ix(members[l])
+            tr = ix(wheel_track[b, w])
             i, f = _grid_cell(x_m[w, l], inv_road, road_k0[b], n_road)
-            i0, i1 = _ix(i), _ix(i + 1)
-            u = _ix(road_row[b])
+            i0, i1 = ix(i), ix(i + 1)
+            u = ix(road_row[b])
             road_m[w, l] = (1.0 - f) * road_r[u, tr, i0] + f * road_r[u, tr, i1]
             road_rate[w, l] = xdot[w, l] * ((1.0 - f) * road_rp[u, tr, i0] + f * road_rp[u, tr, i1])
 
@@ -429,8 +429,8 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
             for c in range(bw_idx.shape[1]):
                 k = bw_idx[w, c]
                 val = bw_val[w, c]
-                a -= val * y[_ix(k), 0]
-                r -= val * y[_ix(nq + nm + k), 0]
+                a -= val * y[ix(k), 0]
+                r -= val * y[ix(nq + nm + k), 0]
             f0 = P[w] + kt[w] * a + ct[w] * r
             F0[w, 0] = f0
             F[w, 0] = max(f0, 0.0) if unilateral else f0
@@ -449,8 +449,8 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
             for c in range(bw_idx.shape[1]):
                 k = bw_idx[w, c]
                 val = bw_val[w, c]
-                zk = y[_ix(k)]
-                vk = y[_ix(nq + nm + k)]
+                zk = y[ix(k)]
+                vk = y[ix(nq + nm + k)]
                 for l in range(W):
                     u[l] -= val * zk[l]
                     ud[l] -= val * vk[l]
@@ -484,7 +484,7 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
     acc = sw.g_sum
     acc[:, :] = 0.0
     for a in range(n_act):
-        _add_wheel(acc, psi, F, _ix(act[a]), W)
+        _add_wheel(acc, psi, F, ix(act[a]), W)
     for it in range(O.n_iter):
         more = it + 1 < O.n_iter
         for m in range(nr):
@@ -493,7 +493,7 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
         if more:
             acc[:, :] = 0.0
         for a in range(n_act):
-            w = _ix(act[a])
+            w = ix(act[a])
             for l in range(W):
                 u[l] = 0.0
             for m in range(nr):
@@ -532,7 +532,7 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
     off_v = nq + nm
     for i in range(nq):
         lg = long_gen[i]
-        av = accel[_ix(dof_vehicle[i])]
+        av = accel[ix(dof_vehicle[i])]
         gi = gen[i]
         for l in range(W):
             gi[l] = lg * av[l]
@@ -549,8 +549,8 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
             for c in range(bs_idx.shape[1]):
                 k = bs_idx[e, c]
                 val = bs_val[e, c]
-                a += val * y[_ix(k), 0]
-                r += val * y[_ix(off_v + k), 0]
+                a += val * y[ix(k), 0]
+                r += val * y[ix(off_v + k), 0]
             ext[e, 0] = a
             rate[e, 0] = r
     else:
@@ -562,8 +562,8 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
             for c in range(bs_idx.shape[1]):
                 k = bs_idx[e, c]
                 val = bs_val[e, c]
-                yk = y[_ix(k)]
-                vk = y[_ix(off_v + k)]
+                yk = y[ix(k)]
+                vk = y[ix(off_v + k)]
                 for l in range(W):
                     ee[l] += val * yk[l]
                     re[l] += val * vk[l]
@@ -574,7 +574,7 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
     for e in range(ns):
         fe = ext[e]
         for c in range(bs_idx.shape[1]):
-            k = _ix(bs_idx[e, c])
+            k = ix(bs_idx[e, c])
             val = bs_val[e, c]
             gk = gen[k]
             for l in range(W):
@@ -584,7 +584,7 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
         Fw = F[w]
         for c in range(bw_idx.shape[1]):
             val = bw_val[w, c]
-            gk = gen[_ix(bw_idx[w, c])]
+            gk = gen[ix(bw_idx[w, c])]
             for l in range(W):
                 gk[l] += val * (Fw[l] - P)
     for i in range(nq):
@@ -645,9 +645,9 @@ def effect_values(y, members, S, K, tp, F, dyn, stat, lanes):
             on = tp.on[w, l]
             if on == 0.0:
                 continue
-            line = _ix(K.wheel_line[members[l], w])
-            i = _ix(tp.cell[w, l])
-            i1 = _ix(tp.cell[w, l] + 1)
+            line = ix(K.wheel_line[members[l], w])
+            i = ix(tp.cell[w, l])
+            i1 = ix(tp.cell[w, l] + 1)
             f = tp.frac[w, l]
             a = F[w, l] * (1.0 - f)
             c = F[w, l] * f

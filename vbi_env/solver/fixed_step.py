@@ -25,7 +25,7 @@ import numba as nb
 import numpy as np
 
 from ..coupling.system import Tables
-from ..coupling.kernels import (LANES, effect_values, lane_count, lanes_of, make_stage_work_jit, make_time_part_jit,
+from ..coupling.kernels import (LANES, effect_values, ix, lane_count, lanes_of, make_stage_work_jit, make_time_part_jit,
                                 rhs, step_kernel, time_part)
 
 #: |state| above this (m, rad, m/s, modal units) is a blown-up run.
@@ -177,6 +177,21 @@ def _extremes(value, t, vmax, tmax, vmin, tmin):
     return vmax, tmax, vmin, tmin
 
 
+@nb.njit(cache=True, inline="always")
+def _effect_extremes(mon, b, tl, dyn, st, l):
+    """Member ``b``'s running effect extremes (and their times) and last values
+    updated with the values ``dyn[:, l]``, ``st[:, l]`` at time ``tl``."""
+    for e in range(dyn.shape[0]):
+        d = dyn[e, l]
+        s = st[e, l]
+        mon.dyn_max[b, e], mon.dyn_max_t[b, e], mon.dyn_min[b, e], mon.dyn_min_t[b, e] = _extremes(
+            d, tl, mon.dyn_max[b, e], mon.dyn_max_t[b, e], mon.dyn_min[b, e], mon.dyn_min_t[b, e])
+        mon.st_max[b, e], mon.st_max_t[b, e], mon.st_min[b, e], mon.st_min_t[b, e] = _extremes(
+            s, tl, mon.st_max[b, e], mon.st_max_t[b, e], mon.st_min[b, e], mon.st_min_t[b, e])
+        mon.last_dyn[b, e] = d
+        mon.last_st[b, e] = s
+
+
 @step_kernel
 def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lanes):
     """Outputs at one state of the block (``F`` evaluated at it): running
@@ -184,9 +199,7 @@ def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lane
     effect_values(yb, members, S, K, tp, F, dyn, st, lanes)
     ne = dyn.shape[0]
     nw = F.shape[0]
-    dmax, dmax_t, dmin, dmin_t = mon.dyn_max, mon.dyn_max_t, mon.dyn_min, mon.dyn_min_t
-    smax, smax_t, smin, smin_t = mon.st_max, mon.st_max_t, mon.st_min, mon.st_min_t
-    last_dyn, last_st, last_force = mon.last_dyn, mon.last_st, mon.last_force
+    last_force = mon.last_force
     fmax, fmin, lift = mon.force_max_N, mon.force_min_N, mon.lift_off
     on = tp.on
     for l in range(yb.shape[1]):
@@ -194,15 +207,7 @@ def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lane
             continue
         b = members[l]
         tl = t[l]
-        for e in range(ne):
-            d = dyn[e, l]
-            s = st[e, l]
-            dmax[b, e], dmax_t[b, e], dmin[b, e], dmin_t[b, e] = _extremes(
-                d, tl, dmax[b, e], dmax_t[b, e], dmin[b, e], dmin_t[b, e])
-            smax[b, e], smax_t[b, e], smin[b, e], smin_t[b, e] = _extremes(
-                s, tl, smax[b, e], smax_t[b, e], smin[b, e], smin_t[b, e])
-            last_dyn[b, e] = d
-            last_st[b, e] = s
+        _effect_extremes(mon, b, tl, dyn, st, l)
         hi = fmax[b]
         lo = fmin[b]
         lifted = lift[b]
@@ -231,6 +236,91 @@ def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lane
                 hist.count[b] = r + 1
 
 
+@nb.njit(cache=True, inline="always")
+def _left_for_good(b, l, tl, S, K, tp):
+    """Every wheel of member ``b`` (lane ``l`` of the time part ``tp`` at its
+    time ``tl``) is past the deck's far end and stays there: each vehicle is in
+    its last travel segment with a speed that cannot fall to zero."""
+    V = S.vehicle
+    L = S.bridge.length
+    for w in range(V.wheel_xi.shape[0]):
+        x = tp.x_m[w, l]
+        if K.direction[b, ix(V.wheel_vehicle[w])] > 0.0:
+            if not x > L:
+                return False
+        elif not x < 0.0:
+            return False
+    for v in range(V.n_vehicles):
+        k = ix(K.n_seg[b, v] - 1)
+        if K.seg_t[b, v, k] > tl or not K.seg_v[b, v, k] > 0.0:
+            return False
+        if K.seg_g[b, v, k] == 0.0 and K.seg_a[b, v, k] < 0.0:
+            return False
+    return True
+
+
+@step_kernel
+def _integrate_tail(y, t, steps_left, dt, S, mon, members, todo, n_members, observe_end, dyn, st):
+    """The last ``todo[i]`` steps of ``members[i]`` (i < ``n_members``), whose
+    wheels have all left the deck for good: only the bridge's free vibration.
+
+    With no wheel on the deck the modes are uncoupled from the vehicles and
+    from each other, so this is the arithmetic of :func:`rk4_step` and
+    :func:`~vbi_env.coupling.kernels.rhs` on the modal rows alone, and the
+    effects are those of :func:`~vbi_env.coupling.kernels.effect_values` with
+    no wheel terms: the effect extremes (and their times) are bit-identical
+    to integrating the whole state.  The vehicle rows and the last wheel
+    forces keep their values of the hand-over; the wheel-force extremes and
+    the lift-off flag count wheels on the deck only, so they are complete."""
+    V, Bt, Ef = S.vehicle, S.bridge, S.effect
+    nq = V.minv.shape[0]
+    nm = Bt.omega.shape[0]
+    ne = Ef.modal.shape[0]
+    oq, ov = nq, 2 * nq + nm
+    h2 = 0.5 * dt
+    h6 = dt / 6.0
+    for i in range(n_members):
+        b = members[i]
+        tl = t[b]
+        taken = 0
+        while True:
+            if taken < todo[i] or observe_end:
+                for e in range(ne):
+                    val = 0.0
+                    for j in range(nm):
+                        val += y[b, oq + j] * Ef.modal[e, j]
+                    dyn[e, 0] = val
+                    st[e, 0] = 0.0
+                _effect_extremes(mon, b, tl, dyn, st, 0)
+            if taken == todo[i]:
+                break
+            bad = False
+            for j in range(nm):
+                w2 = Bt.omega[j] ** 2
+                c2 = 2.0 * Bt.zeta[j] * Bt.omega[j]
+                q = y[b, oq + j]
+                v = y[b, ov + j]
+                k1q, k1v = v, -c2 * v - w2 * q + 0.0
+                q2, v2 = q + h2 * k1q, v + h2 * k1v
+                k2q, k2v = v2, -c2 * v2 - w2 * q2 + 0.0
+                q3, v3 = q + h2 * k2q, v + h2 * k2v
+                k3q, k3v = v3, -c2 * v3 - w2 * q3 + 0.0
+                q4, v4 = q + dt * k3q, v + dt * k3v
+                k4q, k4v = v4, -c2 * v4 - w2 * q4 + 0.0
+                q = q + h6 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+                v = v + h6 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+                y[b, oq + j] = q
+                y[b, ov + j] = v
+                bad = bad or not (abs(q) < DIVERGENCE_LIMIT and abs(v) < DIVERGENCE_LIMIT)
+            tl = tl + dt
+            taken += 1
+            if bad:
+                mon.diverged_at[b] = tl
+                break
+        t[b] = tl
+        steps_left[b] -= taken
+
+
 @step_kernel
 def _load_lane(l, b, y, t, n_steps, steps_left, mon, members, yb, tl, todo, done, healthy):
     """Put member ``b`` into lane ``l`` of a block: its state, time and the steps it takes in this call."""
@@ -253,6 +343,7 @@ class Lanes(NamedTuple):
     healthy: np.ndarray         # (W,) bool: not diverged
     active: np.ndarray          # (W,) bool: steps this step
     ending: np.ndarray          # (W,) bool: hands its member back now
+    tailing: np.ndarray         # (W,) bool: hands it back for the bridge-only tail
     tl: np.ndarray              # (W,) times (s)
     th: np.ndarray              # (W,) t + dt / 2
     t1: np.ndarray              # (W,) t + dt
@@ -263,11 +354,13 @@ class Lanes(NamedTuple):
 def _make_lanes(n, W):
     return Lanes(np.empty(W, dtype=np.int64), np.zeros(W, dtype=np.int64), np.zeros(W, dtype=np.int64),
                  np.zeros(W, dtype=np.bool_), np.zeros(W, dtype=np.bool_), np.zeros(W, dtype=np.bool_),
-                 np.zeros(W, dtype=np.bool_), np.empty(W), np.empty(W), np.empty(W), np.empty((n, W)))
+                 np.zeros(W, dtype=np.bool_), np.zeros(W, dtype=np.bool_), np.empty(W), np.empty(W), np.empty(W),
+                 np.empty((n, W)))
 
 
 @step_kernel
-def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, queue, wk, ln, lanes):
+def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end, queue, wk, ln, lanes,
+                     tail_bridge_only, tail_members, tail_todo):
     """Integrate the members ``queue`` (in that order) through one block of W
     lanes (W = the block width of ``wk``; lane bookkeeping in ``ln``,
     :class:`Lanes`).
@@ -277,7 +370,12 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
     the next member of the queue, so lanes idle only at the queue's tail, not
     while the longest member of a fixed block finishes.  A lane's arithmetic
     depends on its own member only, so neither the lane nor the order changes
-    a result."""
+    a result.
+
+    If ``tail_bridge_only``, a member whose wheels have all left the deck for
+    good is handed back there and its remaining steps integrate the bridge
+    alone (:func:`_integrate_tail`, after the block; ``tail_members`` and
+    ``tail_todo``, one entry per queue member, hold them)."""
     n = y.shape[1]
     W = wk.k1.shape[1]
     n_q = queue.shape[0]
@@ -291,6 +389,8 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
     k1, k2, k3, k4, ytmp, dyn, st = wk.k1, wk.k2, wk.k3, wk.k4, wk.ytmp, wk.dyn, wk.st
     force = sw.force_N
     next_q = 0
+    n_tail = 0
+    tailing = ln.tailing
     while True:
         loaded = False
         for l in range(W):
@@ -303,14 +403,19 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
             time_part(tl, members, S, K, tp0, s_v, v_v, lanes, True)
         n_ending = 0
         n_busy = 0
+        n_final = 0
         for l in range(W):
             ending[l] = busy[l] and done[l] >= todo[l]
+            n_final += 1 if ending[l] else 0
+            tailing[l] = (tail_bridge_only and busy[l] and healthy[l] and not ending[l]
+                          and _left_for_good(ix(members[l]), l, tl[l], S, K, tp0))
+            ending[l] = ending[l] or tailing[l]
             n_ending += 1 if ending[l] else 0
             n_busy += 1 if busy[l] else 0
         if n_ending > 0:
-            if observe_end:
+            if observe_end and n_final > 0:
                 for l in range(W):
-                    active[l] = ending[l] and healthy[l]
+                    active[l] = ending[l] and healthy[l] and not tailing[l]
                 rhs(yb, k1, S, tp0, sw, lanes, True)
                 _observe(tl, yb, members, active, S, K, tp0, force, dyn, st, mon, hist, record,
                          lanes)
@@ -322,11 +427,15 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
                     for i in range(n):
                         y[b, i] = yb[i, l]
                     busy[l] = False
+                    if tailing[l]:
+                        tail_members[n_tail] = b
+                        tail_todo[n_tail] = todo[l] - done[l]
+                        n_tail += 1
             if next_q < n_q:
                 continue                        # refill the freed lanes first
             n_busy -= n_ending
         if n_busy == 0:
-            return
+            break
         for l in range(W):
             active[l] = busy[l] and done[l] < todo[l]
             th[l] = tl[l] + 0.5 * dt
@@ -349,11 +458,12 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
                     healthy[l] = False
                     todo[l] = done[l]
         tp0, tp1 = tp1, tp0
+    _integrate_tail(y, t, steps_left, dt, S, mon, tail_members, tail_todo, n_tail, observe_end, dyn, st)
 
 
 @nb.njit(parallel=True, cache=True, error_model="numpy")
 def _advance(y, t, n_steps, steps_left, dt, vehicle, bridge, effect, options, K, mon, hist, record, observe_end,
-             lanes, width, queue, queue_start):
+             lanes, width, queue, queue_start, tail_bridge_only):
     # the table groups come in flat: numba's parallel loop cannot take a
     # tuple of tuples of arrays as an argument, so the body regroups them
     n = y.shape[1]
@@ -361,8 +471,10 @@ def _advance(y, t, n_steps, steps_left, dt, vehicle, bridge, effect, options, K,
     for k in nb.prange(queue_start.shape[0] - 1):
         S = Tables(vehicle, bridge, effect, options)
         wk = _block_work(S, n, ne, width)
+        n_q = queue_start[k + 1] - queue_start[k]
         _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, observe_end,
-                         queue[queue_start[k]:queue_start[k + 1]], wk, _make_lanes(n, width), lanes)
+                         queue[queue_start[k]:queue_start[k + 1]], wk, _make_lanes(n, width), lanes,
+                         tail_bridge_only, np.empty(n_q, np.int64), np.empty(n_q, np.int64))
 
 
 def block_width(batch: int, threads: int) -> int:
@@ -393,7 +505,7 @@ def worker_queues(steps: np.ndarray, workers: int) -> tuple[np.ndarray, np.ndarr
 
 
 def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.ndarray, monitor: Monitor,
-            history: History | None = None, observe_end: bool = False) -> None:
+            history: History | None = None, observe_end: bool = False, tail_bridge_only: bool = False) -> None:
     """Advance every member of ``system`` by up to ``n_steps`` RK4 steps in place.
 
     Parameters
@@ -410,6 +522,12 @@ def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.n
         Running outputs (:class:`Monitor`, optional :class:`History`), updated in place.
     observe_end : bool
         Also evaluate the outputs at the final state (use it on the last call).
+    tail_bridge_only : bool
+        Once every wheel of a member has left the deck for good, integrate only
+        the bridge's free vibration (its 2 N modal rows instead of the whole
+        state).  Every output of ``monitor`` is the same (bit for bit) except
+        ``last_force``, and the vehicle rows of ``y`` stay at their values of
+        that moment.  Not with a ``history``.
     """
     if history is None:
         history = History.empty(y.shape[0], 0, y.shape[1], system.n_wheels, len(system.effects))
@@ -424,4 +542,4 @@ def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.n
     queue, queue_start = worker_queues(np.minimum(steps_left, int(n_steps)), min(threads, -(-B // width)))
     _advance(y, t, int(n_steps), steps_left, float(system.dt_s), S.vehicle, S.bridge, S.effect, S.options,
              system.kin, monitor.arrays(), history.arrays(), record, observe_end,
-             lanes_of(1 if width == 1 else 2), width, queue, queue_start)
+             lanes_of(1 if width == 1 else 2), width, queue, queue_start, bool(tail_bridge_only and not record))
