@@ -196,5 +196,5 @@ def test_many_members_share_one_road_row_in_the_size_check():
     claimed 29 GB and refused the env), and they do share one row."""
     env = CrossingVectorEnv(SCENARIO, num_envs=1500, control_interval=0.1)
     kin = env.episodes.system.kin
-    assert kin.road_r.shape[0] == 1
-    assert kin.road_r.nbytes + kin.road_rp.nbytes < 1e8
+    assert kin.road.shape[0] == 1
+    assert kin.road.nbytes < 1e8

@@ -313,11 +313,11 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
     phi_t, dphi_t, psi_t = Bt.phi, Bt.dphi, Bt.psi
     x_m, xdot, on_, cell, frac = tp.x_m, tp.xdot_mps, tp.on, tp.cell, tp.frac
     phi, dphi, psi = tp.phi, tp.dphi, tp.psi
-    road_r, road_rp, road_k0, road_row = K.road_r, K.road_rp, K.road_k0, K.road_row
+    road, road_k0, road_row = K.road, K.road_k0, K.road_row
     direction, x_entry, wheel_line, wheel_track = K.direction, K.x_entry, K.wheel_line, K.wheel_track
     road_m, road_rate = tp.road_m, tp.road_rate_mps
     wheel_vehicle, wheel_xi = V.wheel_vehicle, V.wheel_xi
-    n_road = road_r.shape[2]
+    n_road = road.shape[1]
     inv_dx, inv_dr, inv_road = 1.0 / Bt.dx_tab, 1.0 / Bt.dx_res, 1.0 / O.road_dx
     vehicle_travel(t, members, K, s_v, v_v, tp.accel_mps2)
     line = tp.line
@@ -373,12 +373,12 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
                         psi[w, m, l] = 0.0
         for l in range(W):
             b = ix(members[l])
-            tr = ix(wheel_track[b, w])
+            h = ix(2 * wheel_track[b, w])
             i, f = _grid_cell(x_m[w, l], inv_road, road_k0[b], n_road)
             i0, i1 = ix(i), ix(i + 1)
             u = ix(road_row[b])
-            road_m[w, l] = (1.0 - f) * road_r[u, tr, i0] + f * road_r[u, tr, i1]
-            road_rate[w, l] = xdot[w, l] * ((1.0 - f) * road_rp[u, tr, i0] + f * road_rp[u, tr, i1])
+            road_m[w, l] = (1.0 - f) * road[u, i0, h] + f * road[u, i1, h]
+            road_rate[w, l] = xdot[w, l] * ((1.0 - f) * road[u, i0, h + 1] + f * road[u, i1, h + 1])
 
 
 # ------------------------------------------------------------ wheel forces

@@ -108,9 +108,9 @@ class Kinematics(NamedTuple):
     wheel_line: np.ndarray      # (B, nw) index into BridgeTables.phi / psi
     wheel_track: np.ndarray     # (B, nw) road track 0 / 1
     road_k0: np.ndarray         # (B,) int, grid index (x = k road_dx) of the first sample of the member's row
-    road_row: np.ndarray        # (B,) int, the member's row of road_r / road_rp
-    road_r: np.ndarray          # (U, 2, n_road) m, one row per distinct road
-    road_rp: np.ndarray         # (U, 2, n_road) slope
+    road_row: np.ndarray        # (B,) int, the member's row of road
+    road: np.ndarray            # (U, n_road, 4) one row per distinct road: per sample, (height m, slope)
+                                # of track 0, then of track 1 (an axle's two wheels read one cache line)
 
 
 @dataclass(frozen=True)
@@ -601,7 +601,8 @@ def vehicle_tables(vehicles: list[VehicleModel]) -> tuple[VehicleTables, dict]:
 def road_tables(roads, V: dict, travel: Travel, x_entry: np.ndarray, road_dx_m: float, travel_margin_m: float,
                 names):
     """Road heights and slopes sampled along every member's wheel travel:
-    ``(road_k0 (B,), road_row (B,), road_r (U, 2, n), road_rp (U, 2, n))``.
+    ``(road_k0 (B,), road_row (B,), road (U, n, 4))``, ``road[u, k, 2 track]`` the
+    height (m) and ``road[u, k, 2 track + 1]`` the slope at sample k of row u.
 
     Members on the same road share one row, sampled on the grid ``x = k dx``
     from its first index ``road_k0`` over the union of their travels: a batch
@@ -630,17 +631,15 @@ def road_tables(roads, V: dict, travel: Travel, x_entry: np.ndarray, road_dx_m: 
         row[2], row[3] = min(row[2], k_lo), max(row[3], k_hi)
         road_row[b] = row[0]
     n_road = max(k_hi - k_lo for _, _, k_lo, k_hi in rows.values()) + 1
-    road_r = np.empty((len(rows), 2, n_road))
-    road_rp = np.empty((len(rows), 2, n_road))
+    table = np.empty((len(rows), n_road, 4))
     row_k0 = np.array([k_lo for _, _, k_lo, _ in rows.values()], np.int64)
     for u, road, k_lo, k_hi in rows.values():
         n_u = k_hi - k_lo + 1
         heights, slopes = road_samples(road, k_lo, n_u, road_dx_m, road_block_cache(road))
-        road_r[u, :, :n_u] = heights
-        road_rp[u, :, :n_u] = slopes
-        road_r[u, :, n_u:] = heights[:, -1:]              # the tail the wheels never reach
-        road_rp[u, :, n_u:] = slopes[:, -1:]
-    return row_k0[road_row], road_row, road_r, road_rp
+        table[u, :n_u, 0::2] = heights.T
+        table[u, :n_u, 1::2] = slopes.T
+        table[u, n_u:] = table[u, n_u - 1]              # the tail the wheels never reach
+    return row_k0[road_row], road_row, table
 
 
 def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: list[list[Placement]],
@@ -672,13 +671,13 @@ def build_system(bridge: ModalBridge, vehicles: list[VehicleModel], placements: 
     tyre_k_max = float(np.max(V["tyre_k"], initial=0.0))
     bt, et, modes = bridge_tables(bridge, lines, effects, tyre_k_max, table_dx_m, residual_points, residual_tolerance)
     x_entry = np.where(travel.direction > 0, 0.0, L)
-    road_k0, road_row, road_r, road_rp = road_tables(roads, V, travel, x_entry, road_dx_m, travel_margin_m, names)
+    road_k0, road_row, road = road_tables(roads, V, travel, x_entry, road_dx_m, travel_margin_m, names)
     n_steps = np.ceil((travel.t_end_s - travel.t0_s) / dt_s - 1e-9).astype(np.int64)
     tables = Tables(vt, bt, et, SolverOptions(int(n_iter), contact == "unilateral", v_reg, float(road_dx_m)))
     kin = Kinematics(
         seg_t=travel.seg_t, seg_s=travel.seg_s, seg_v=travel.seg_v, seg_a=travel.seg_a, seg_g=travel.seg_g,
         n_seg=travel.n_seg, direction=travel.direction, x_entry=x_entry, wheel_line=lines.wheel_line,
-        wheel_track=lines.wheel_track, road_k0=road_k0, road_row=road_row, road_r=road_r, road_rp=road_rp)
+        wheel_track=lines.wheel_track, road_k0=road_k0, road_row=road_row, road=road)
     wheel_names = [f"vehicle{v}/{n}" for v, veh in enumerate(vehicles) for n in veh.wheel_names]
     return CoupledSystem(tables, kin, travel.t0_s.copy(), n_steps, float(dt_s), bridge, list(vehicles),
                          list(effects), V["dof_slices"], V["wheel_slices"], wheel_names, modes)
