@@ -72,13 +72,16 @@ def lane_count(lanes, n):
         return 1
     return n
 
+
 class NoAliasPipeline(Compiler):
     """numba's default compiler pipeline with its ``noalias`` flag set: every
     array argument of the function is an LLVM ``noalias`` pointer (no array the
     function writes is reached through another argument).  LLVM then drops the
     run-time overlap checks of the short lane loops and keeps loaded values in
     registers across stores.  The flag changes no arithmetic: results are
-    bit-identical with and without it."""
+    bit-identical with and without it.  The promise is the caller's: a kernel
+    must never get an array it writes together with a view of that array as
+    another argument (the results would silently go stale)."""
 
     def define_pipelines(self):
         self.state.flags.noalias = True
