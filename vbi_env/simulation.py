@@ -187,23 +187,24 @@ def static_envelope(system: CoupledSystem, member: int = 0, n_positions: int = 8
     effect).  Shape (E,); ``both_sides``: the (positive, negative) envelopes."""
     V, Bt, Ef, K = system.tables.vehicle, system.tables.bridge, system.tables.effect, system.kin
     L = Bt.length
-    xg = np.linspace(0.0, L, Bt.phi.shape[1])
-    hi = np.zeros(Ef.influence.shape[2])
+    influence = Ef.influence                    # (line, x, effect) on the deck grid x = k L / (n - 1)
+    n = influence.shape[1]
+    hi = np.zeros(influence.shape[2])
     lo = np.zeros_like(hi)
     for v, sl in enumerate(system.wheel_slices):
         xi = V.wheel_xi[sl]
         s = np.linspace(0.0, L - xi.min(), n_positions)
         x = K.x_entry[member, v] + K.direction[member, v] * (s[:, None] + xi[None, :])   # (P, w)
         on = (x >= 0) & (x <= L)
-        lines = K.wheel_line[member, sl]
-        P = V.static_load[sl]
-        for e in range(hi.size):
-            vals = np.zeros_like(x)
-            for k, line in enumerate(lines):
-                vals[:, k] = np.interp(x[:, k], xg, Ef.influence[line, :, e])
-            total = (vals * on * P).sum(axis=1)
-            hi[e] += max(total.max(), 0.0)
-            lo[e] += min(total.min(), 0.0)
+        # linear interpolation of every effect at once: cell and fraction of each (position, wheel)
+        g = np.clip(x * ((n - 1) / L), 0.0, n - 1.0)
+        cell = np.minimum(g.astype(np.int64), n - 2)
+        frac = (g - cell)[..., None]
+        lines = K.wheel_line[member, sl][None, :]
+        values = (1.0 - frac) * influence[lines, cell] + frac * influence[lines, cell + 1]    # (P, w, E)
+        total = np.einsum("pwe,pw->pe", values, on * V.static_load[sl])
+        hi += np.maximum(total.max(axis=0), 0.0)
+        lo += np.minimum(total.min(axis=0), 0.0)
     return np.where(np.abs(hi) >= np.abs(lo), hi, lo) if not both_sides else (hi, lo)
 
 
