@@ -90,7 +90,7 @@ def test_distribution_moments():
 
 
 def test_gumbel_characteristic_any_scale_and_round_off_spread():
-    """The fit does not depend on the units: a Gumbel sample of spread 1e-9 about
+    """The fit does not depend on the units: a Gumbel sample of scale 1e-3 about
     1e6 gives the closed-form value (the unscaled ML fit overflows there), and
     values equal up to round-off (a linear response scaled by a drawn load) get
     no fit rather than an error."""

@@ -289,7 +289,7 @@ def gumbel_characteristic(values) -> dict:
            "method": "Gumbel maxima fit (scipy.stats.gumbel_r.fit, maximum likelihood) of the per-run values",
            "exceedance_probability": CHARACTERISTIC_EXCEEDANCE,
            "return_period_runs": 1.0 / CHARACTERISTIC_EXCEEDANCE}
-    if x.size < 3 or len(np.unique(x)) < 3 or np.ptp(x) <= SPREAD_RTOL * np.max(np.abs(x)):
+    if len(np.unique(x)) < 3 or np.ptp(x) <= SPREAD_RTOL * np.max(np.abs(x)):
         return out
     centre, spread = float(np.mean(sign * x)), float(np.std(x))
     loc_z, scale_z = st.gumbel_r.fit((sign * x - centre) / spread)
