@@ -104,7 +104,8 @@ step_kernel = nb.njit(cache=True, _nrt=False, error_model="numpy", fastmath=FAST
 _LN2 = 0.6931471805599453
 _INV_LN2 = 1.4426950408889634
 _TANH_SATURATION = 20.0     # tanh(20) = 1 - 8.5e-18: 1 to double precision
-_INV = tuple(1.0 / k if k else 0.0 for k in range(15))   # 1/k, multiplications instead of divisions
+#: 1 / (k + 1)!, k = 0..12: exp(s) - 1 = s sum_k s^k / (k + 1)!
+_EXP_C = tuple(1.0 / math.factorial(k + 1) for k in range(13))
 
 
 # ------------------------------------------------------------ friction law
@@ -113,26 +114,24 @@ def _expm1_neg(y):
     """``exp(-y) - 1`` for ``0 <= y <= 40`` in plain arithmetic (vectorisable:
     numba's ``math.exp`` is a scalar libm call without SVML).
 
-    ``y = n ln2 + r`` with ``|r| <= ln2 / 2``; ``exp(-r) - 1`` by its Taylor
-    series to degree 14 (truncation < 1e-19), ``2^-n`` from the bits of n.
+    ``y = n ln2 - s`` with ``|s| <= ln2 / 2``; ``exp(s) - 1 = s P(s)`` by its
+    Taylor series to degree 13 (truncation < 2e-17 relative), ``P`` evaluated
+    by Estrin's scheme: the powers ``s^2, s^4, s^8`` and independent pairs, a
+    dependency chain of ~8 operations instead of Horner's 26 (the friction law
+    runs it for every suspension element at every stage, and the lane loops
+    are too short for out-of-order execution to hide a long chain);
+    ``2^-n`` from the bits of n.
     """
     n = int(y * _INV_LN2 + 0.5)
-    r = y - n * _LN2
-    # exp(-r) - 1 = -r (1 - r/2 (1 - r/3 (1 - ...)))
-    p = 1.0 - r * _INV[14]
-    p = 1.0 - r * _INV[13] * p
-    p = 1.0 - r * _INV[12] * p
-    p = 1.0 - r * _INV[11] * p
-    p = 1.0 - r * _INV[10] * p
-    p = 1.0 - r * _INV[9] * p
-    p = 1.0 - r * _INV[8] * p
-    p = 1.0 - r * _INV[7] * p
-    p = 1.0 - r * _INV[6] * p
-    p = 1.0 - r * _INV[5] * p
-    p = 1.0 - r * _INV[4] * p
-    p = 1.0 - r * _INV[3] * p
-    p = 1.0 - r * 0.5 * p
-    q = -r * p
+    s = n * _LN2 - y
+    c = _EXP_C
+    s2 = s * s
+    s4 = s2 * s2
+    s8 = s4 * s4
+    p01 = (c[0] + c[1] * s) + (c[2] + c[3] * s) * s2
+    p23 = (c[4] + c[5] * s) + (c[6] + c[7] * s) * s2
+    p45 = (c[8] + c[9] * s) + (c[10] + c[11] * s) * s2
+    q = s * ((p01 + p23 * s4) + (p45 + c[12] * s4) * s8)
     two = 1.0                               # 2^-n, n in [0, 63]
     two *= 0.5 if (n & 1) else 1.0
     two *= 0.25 if (n & 2) else 1.0
