@@ -175,7 +175,7 @@ class TimePart(NamedTuple):
     on: np.ndarray              # (nw, W) 1.0 on the deck, 0.0 off
     phi: np.ndarray             # (nw, N, W) mode shapes at the wheels (0 off the deck)
     dphi: np.ndarray            # (nw, N, W) mode slopes
-    psi: np.ndarray             # (nw, M, W) low-rank residual shapes (0 off the deck)
+    psi: np.ndarray             # (nw, W, M) low-rank residual shapes (0 off the deck), a lane's contiguous
     cell: np.ndarray            # (nw, W) int: deck-table cell of each wheel
     frac: np.ndarray            # (nw, W) fraction in it
     line: np.ndarray            # (W,) int, scratch: wheel line per lane
@@ -190,11 +190,11 @@ class StageWork(NamedTuple):
 
     force_N: np.ndarray         # (nw, W) wheel forces of the last evaluation
     force0_N: np.ndarray        # (nw, W) without the residual deflection
-    g: np.ndarray               # (M, W) residual coordinates
-    g_sum: np.ndarray           # (M, W) their unsigned sums sum_w psi_m F_w, built during a sweep
+    g: np.ndarray               # (M,) residual coordinates of the lane being solved
+    g_sum: np.ndarray           # (M,) their unsigned sums sum_w psi_m F_w, built during a sweep
     ures_m: np.ndarray          # (nw, W) residual deflection under each wheel, solved once per step
     scratch: np.ndarray         # (2, W) lane accumulators
-    wheels_on: np.ndarray       # (nw,) int, wheels on the deck in some lane
+    wheels_on: np.ndarray       # (nw,) int, wheels on the deck in the lane being solved
     gen: np.ndarray             # (nq, W) generalised vehicle forces
     spring_N: np.ndarray        # (ns, W) suspension element extensions, then forces
     spring_rate: np.ndarray     # (ns, W) their extension rates
@@ -206,7 +206,7 @@ def make_time_part(S, lanes):
     nm = S.bridge.omega.shape[0]
     nr = S.bridge.psi.shape[2]
     return TimePart(np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nw, lanes)),
-                    np.zeros((nw, nm, lanes)), np.zeros((nw, nm, lanes)), np.zeros((nw, nr, lanes)),
+                    np.zeros((nw, nm, lanes)), np.zeros((nw, nm, lanes)), np.zeros((nw, lanes, nr)),
                     np.zeros((nw, lanes), dtype=np.int64), np.zeros((nw, lanes)), np.zeros(lanes, dtype=np.int64),
                     np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nv, lanes)),
                     np.zeros(nw, dtype=np.int64))
@@ -217,7 +217,7 @@ def make_stage_work(S, lanes):
     nq = S.vehicle.minv.shape[0]
     nr = S.bridge.psi.shape[2]
     ns = S.vehicle.bs_idx.shape[0]
-    return StageWork(np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros((nr, lanes)), np.zeros((nr, lanes)),
+    return StageWork(np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros(nr), np.zeros(nr),
                      np.zeros((nw, lanes)), np.zeros((2, lanes)), np.zeros(nw, dtype=np.int64),
                      np.zeros((max(nq, 1), lanes)), np.zeros((ns, lanes)), np.zeros((ns, lanes)))
 
@@ -369,10 +369,10 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
                     i0, i1 = ix(i), ix(i + 1)
                     ln = ix(line[l])
                     for m in range(nr):
-                        psi[w, m, l] = (1.0 - f) * psi_t[ln, i0, m] + f * psi_t[ln, i1, m]
+                        psi[w, l, m] = (1.0 - f) * psi_t[ln, i0, m] + f * psi_t[ln, i1, m]
                 else:
                     for m in range(nr):
-                        psi[w, m, l] = 0.0
+                        psi[w, l, m] = 0.0
         for l in range(W):
             b = ix(members[l])
             h = ix(2 * wheel_track[b, w])
@@ -385,11 +385,10 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
 
 # ------------------------------------------------------------ wheel forces
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
-def _add_wheel(acc, psi, F, w, W):
-    """``acc_m += psi_m(x_w) F_w`` for wheel ``w`` (acc (M, W))."""
+def _add_wheel(acc, psi_wl, f):
+    """``acc_m += psi_m(x_w) F_w`` for one wheel of one lane (acc, psi_wl (M,))."""
     for m in range(acc.shape[0]):
-        for l in range(W):
-            acc[m, l] += psi[w, m, l] * F[w, l]
+        acc[m] += psi_wl[m] * f
 
 
 @step_kernel
@@ -469,44 +468,43 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
                 f = F0[w, l] - kt[w] * ures[w, l] * on_[w, l]
                 F[w, l] = max(f, 0.0) if unilateral else f
         return
-    for w in range(nw):
-        for l in range(W):
-            ures[w, l] = 0.0
-    # wheels off the deck in every lane carry no residual (psi = 0): skip them
-    n_act = 0
+    # per lane, over the lane's own wheels on the deck (in a block of members at other
+    # speeds and entry times, a wheel on the deck somewhere is on it in ~1 lane of 4): the
+    # products run along the contiguous residual modes of the lane; the residual
+    # coordinates g_m = s_m sum_w psi_m(x_w) F_w, and sweep k's back-substitution and
+    # sweep k + 1's sums in one pass over the wheels
     act = sw.wheels_on
-    for w in range(nw):
-        if any_on[w] != 0:
-            act[n_act] = w
-            n_act += 1
-    if n_act == 0:
-        return
-    # the residual coordinates g_m = s_m sum_w psi_m(x_w) F_w; sweep k's back-substitution and
-    # sweep k + 1's sums in one pass over the wheels (each wheel's psi read once per sweep)
     acc = sw.g_sum
-    acc[:, :] = 0.0
-    for a in range(n_act):
-        _add_wheel(acc, psi, F, ix(act[a]), W)
-    for it in range(O.n_iter):
-        more = it + 1 < O.n_iter
-        for m in range(nr):
-            for l in range(W):
-                g[m, l] = acc[m, l] * psi_sign[m]
-        if more:
-            acc[:, :] = 0.0
+    for l in range(W):
+        n_act = 0
+        for w in range(nw):
+            ures[w, l] = 0.0
+            if on_[w, l] != 0.0:
+                act[n_act] = w
+                n_act += 1
+        if n_act == 0:
+            continue
+        acc[:] = 0.0
         for a in range(n_act):
             w = ix(act[a])
-            for l in range(W):
-                u[l] = 0.0
+            _add_wheel(acc, psi[w, l], F[w, l])
+        for it in range(O.n_iter):
+            more = it + 1 < O.n_iter
             for m in range(nr):
-                for l in range(W):
-                    u[l] += psi[w, m, l] * g[m, l]
-            for l in range(W):
-                ures[w, l] = u[l]
-                f = F0[w, l] - kt[w] * u[l]
-                F[w, l] = max(f, 0.0) if unilateral else f
+                g[m] = acc[m] * psi_sign[m]
             if more:
-                _add_wheel(acc, psi, F, w, W)
+                acc[:] = 0.0
+            for a in range(n_act):
+                w = ix(act[a])
+                psi_wl = psi[w, l]
+                u_w = 0.0
+                for m in range(nr):
+                    u_w += psi_wl[m] * g[m]
+                ures[w, l] = u_w
+                f = F0[w, l] - kt[w] * u_w
+                F[w, l] = max(f, 0.0) if unilateral else f
+                if more:
+                    _add_wheel(acc, psi_wl, F[w, l])
 
 
 # ----------------------------------------------------------- right-hand side
