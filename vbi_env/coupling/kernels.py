@@ -391,6 +391,28 @@ def _add_wheel(acc, psi_wl, f):
         acc[m] += psi_wl[m] * f
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def _dot(a, b):
+    """``sum_m a_m b_m`` (a, b (M,)) as four interleaved partial sums: a chain
+    of dependent additions a quarter as long as a plain running sum's (the
+    back-substitution of the residual loop waited on it), and a fixed order,
+    so a member's result does not depend on its block."""
+    n = a.shape[0]
+    n4 = n - n % 4
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    for m in range(0, n4, 4):
+        s0 += a[m] * b[m]
+        s1 += a[m + 1] * b[m + 1]
+        s2 += a[m + 2] * b[m + 2]
+        s3 += a[m + 3] * b[m + 3]
+    for m in range(n4, n):
+        s0 += a[m] * b[m]
+    return (s0 + s1) + (s2 + s3)
+
+
 @step_kernel
 def wheel_forces(y, S, tp, sw, lanes, solve_residual):
     """Wheel forces of the block (into ``sw.force_N``) at states ``y`` (n, W).
@@ -497,9 +519,7 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
             for a in range(n_act):
                 w = ix(act[a])
                 psi_wl = psi[w, l]
-                u_w = 0.0
-                for m in range(nr):
-                    u_w += psi_wl[m] * g[m]
+                u_w = _dot(psi_wl, g)
                 ures[w, l] = u_w
                 f = F0[w, l] - kt[w] * u_w
                 F[w, l] = max(f, 0.0) if unilateral else f
