@@ -33,6 +33,7 @@ Control law (the action table is in :class:`~vbi_env.envs.crossing.CrossingEnv`)
 """
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -235,6 +236,10 @@ class CrossingEpisodes:
     def n_actions(self) -> int:
         return 2 * self.nv
 
+    @functools.cached_property
+    def _bounds(self):
+        return self.observation_bounds()
+
     def observation_bounds(self):
         nv, N, E = self.nv, self.layout.n_modes, self.E
         low = np.concatenate([np.full(nv, -self.s_bound), np.zeros(nv), np.full(2 * N, -STATE_BOUND),
@@ -362,11 +367,9 @@ class CrossingEpisodes:
         self.knots_v[members, k] = v[members]
         self.n_knots[members] = k + 1
 
-    def _update_leaving(self):
-        from ..coupling.system import travel_state
-
+    def _update_leaving(self, s):
+        """Record the times at which vehicles (travel ``s`` (B, nv) now) left."""
         kin = self.system.kin
-        s, _, _ = travel_state(kin, self.t)
         s_leave = self.length_m + self.vehicle_length[None, :]
         new = np.isnan(self.leave_time) & (s >= s_leave) & ~self.done[:, None]
         if not new.any():
@@ -404,7 +407,8 @@ class CrossingEpisodes:
         advance(self.system, self.y, self.t, n, self.steps_left, self.monitor, None, observe_end=True)
         self.steps_done += before - self.steps_left
         diverged = np.isfinite(self.monitor.diverged_at) & ~self.done
-        self._update_leaving()
+        travel = travel_state(self.system.kin, self.t)             # (s, v, a) after the interval
+        self._update_leaving(travel[0])
         finished = (self.final_steps >= 0) & (self.steps_done >= self.final_steps) & ~self.done
         terminated = finished | diverged
         dafs, d, p = self.running(final=terminated)
@@ -414,14 +418,14 @@ class CrossingEpisodes:
         self.prev_objective = np.where(self.done, self.prev_objective, objective)
         truncated = ~terminated & ~self.done & (self.t - self.t0 >= self.time_limit_s - 1e-9)
         ending = terminated | truncated
-        s, v, _ = travel_state(self.system.kin, self.t)
+        s, v, _ = travel
         self._add_knots(np.flatnonzero(ending & ~diverged), s, v)
         info = {"objective": objective.copy(), "daf": d, "peak": p, "daf_per_effect": dafs,
                 "speed_kmh": v * 3.6, "acceleration_mps2": self.last_acc.copy(), "time_s": self.t.copy(),
                 "vehicles_left": np.isfinite(self.leave_time).sum(axis=1), "diverged": diverged,
                 "entry_time_s": self.entry_s.copy()}
         self.done |= ending
-        return StepResult(self.observe(), reward, terminated, truncated, info)
+        return StepResult(self.observe(travel), reward, terminated, truncated, info)
 
     # ------------------------------------------------------------ outputs
     def running(self, final):
@@ -437,11 +441,13 @@ class CrossingEpisodes:
         peaks = peak_ratio(finite(m.dyn_max[:, :E]), finite(m.dyn_min[:, :E]), self.reference)
         return dafs, _nanmax_rows(dafs[:, self.chosen]), _nanmax_rows(peaks[:, self.chosen])
 
-    def observe(self) -> np.ndarray:
-        """Observations of every member (B, n_obs), clipped to the bounds."""
+    def observe(self, travel=None) -> np.ndarray:
+        """Observations of every member (B, n_obs), clipped to the bounds
+        (``travel``: :func:`~vbi_env.coupling.system.travel_state` at the
+        members' times, if the caller has it)."""
         from ..coupling.system import travel_state
 
-        s, v, _ = travel_state(self.system.kin, self.t)
+        s, v, _ = travel_state(self.system.kin, self.t) if travel is None else travel
         lay = self.layout
         ratio = self.monitor.last_force / np.where(self.static_load > 0, self.static_load, 1.0)
         fmin = np.stack([ratio[:, sl].min(axis=1) if sl.stop > sl.start else np.ones(self.B)
@@ -452,7 +458,7 @@ class CrossingEpisodes:
         eff = self.monitor.last_dyn[:, :self.E] / ref
         obs = np.concatenate([s, v, self.y[:, lay.bridge_q], self.y[:, lay.bridge_v], eff, fmin, fmax,
                               (self.t - self.t0)[:, None]], axis=1)
-        low, high = self.observation_bounds()
+        low, high = self._bounds                    # fixed at construction
         return np.clip(np.nan_to_num(obs, nan=0.0), low, high).astype(np.float32)
 
     # ------------------------------------------------------------ replay

@@ -492,16 +492,29 @@ def worker_queues(steps: np.ndarray, workers: int) -> tuple[np.ndarray, np.ndarr
     (B,)), each queue longest first; returns ``(queue, queue_start)``: queue k is
     ``queue[queue_start[k]:queue_start[k + 1]]``."""
     order = np.argsort(-np.asarray(steps, np.int64), kind="stable")
-    load = np.zeros(workers, np.int64)
-    owner = np.empty(order.shape[0], np.int64)
-    for i, b in enumerate(order):
-        k = int(np.argmin(load))
-        owner[i] = k
-        load[k] += max(int(steps[b]), 1)
+    owner = _lpt_owners(np.asarray(steps, np.int64)[order], int(workers))
     by_worker = np.argsort(owner, kind="stable")                  # keeps longest-first within a queue
     queue = order[by_worker].astype(np.int64)
     queue_start = np.concatenate([[0], np.cumsum(np.bincount(owner, minlength=workers))]).astype(np.int64)
     return queue, queue_start
+
+
+@nb.njit(cache=True)
+def _lpt_owners(sorted_steps, workers):
+    """Queue of each member, members taken longest first (``sorted_steps``),
+    each to the least loaded queue (the first of equals); a member of no steps
+    counts 1.  Compiled: the closed-loop env deals its members at every
+    control interval."""
+    load = np.zeros(workers, np.int64)
+    owner = np.empty(sorted_steps.shape[0], np.int64)
+    for i in range(sorted_steps.shape[0]):
+        k = 0
+        for j in range(1, workers):
+            if load[j] < load[k]:
+                k = j
+        owner[i] = k
+        load[k] += max(sorted_steps[i], 1)
+    return owner
 
 
 def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.ndarray, monitor: Monitor,
