@@ -175,7 +175,7 @@ class TimePart(NamedTuple):
     on: np.ndarray              # (nw, W) 1.0 on the deck, 0.0 off
     phi: np.ndarray             # (nw, N, W) mode shapes at the wheels (0 off the deck)
     dphi: np.ndarray            # (nw, N, W) mode slopes
-    psi: np.ndarray             # (nw, W, M) low-rank residual shapes (0 off the deck), a lane's contiguous
+    psi: np.ndarray             # (nw, W, M) low-rank residual shapes (0 off the deck), a lane's modes contiguous
     cell: np.ndarray            # (nw, W) int: deck-table cell of each wheel
     frac: np.ndarray            # (nw, W) fraction in it
     line: np.ndarray            # (W,) int, scratch: wheel line per lane

@@ -491,8 +491,9 @@ def worker_queues(steps: np.ndarray, workers: int) -> tuple[np.ndarray, np.ndarr
     least loaded queue (LPT scheduling on the steps each member takes, ``steps``
     (B,)), each queue longest first; returns ``(queue, queue_start)``: queue k is
     ``queue[queue_start[k]:queue_start[k + 1]]``."""
-    order = np.argsort(-np.asarray(steps, np.int64), kind="stable")
-    owner = _lpt_owners(np.asarray(steps, np.int64)[order], int(workers))
+    steps = np.asarray(steps, np.int64)
+    order = np.argsort(-steps, kind="stable")
+    owner = _lpt_owners(steps[order], int(workers))
     by_worker = np.argsort(owner, kind="stable")                  # keeps longest-first within a queue
     queue = order[by_worker].astype(np.int64)
     queue_start = np.concatenate([[0], np.cumsum(np.bincount(owner, minlength=workers))]).astype(np.int64)
