@@ -383,6 +383,25 @@ def time_part(t, members, S, K, tp, s_v, v_v, lanes, with_residual):
             road_rate[w, l] = xdot[w, l] * ((1.0 - f) * road[u, i0, h + 1] + f * road[u, i1, h + 1])
 
 
+# --------------------------------------------------------- modal formulas
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def modal_acceleration(q, v, omega2, two_zeta_omega, load_per_mass):
+    """``q_j'' = -2 zeta_j w_j q_j' - w_j^2 q_j + f_j / M_j`` of one mode (the
+    one place of this formula: :func:`rhs` and the bridge-only free vibration
+    of :mod:`vbi_env.solver.fixed_step` both call it)."""
+    return -two_zeta_omega * v - omega2 * q + load_per_mass
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def modal_effect(Y, row0, col, modal_e):
+    """Modal part ``sum_j q_j E_j`` of one effect, with ``q_j = Y[row0 + j, col]``
+    (``modal_e`` (N,): the effect's modal values ``E_j``)."""
+    val = 0.0
+    for j in range(modal_e.shape[0]):
+        val += Y[row0 + j, col] * modal_e[j]
+    return val
+
+
 # ------------------------------------------------------------ wheel forces
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 def _add_wheel(acc, psi_wl, f):
@@ -634,7 +653,7 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
         vj = y[2 * nq + nm + j]
         for l in range(W):
             dy[nq + j, l] = vj[l]
-            dy[2 * nq + nm + j, l] = -c2 * vj[l] - w2 * qj[l] + load[l] * inv_m
+            dy[2 * nq + nm + j, l] = modal_acceleration(qj[l], vj[l], w2, c2, load[l] * inv_m)
 
 
 # ----------------------------------------------------------------- effects
@@ -653,11 +672,9 @@ def effect_values(y, members, S, K, tp, F, dyn, stat, lanes):
     W = lane_count(lanes, y.shape[1])
     res, inf = Ef.residual, Ef.influence
     for e in range(ne):
+        modal_e = Ef.modal[e]
         for l in range(W):
-            val = 0.0
-            for j in range(nm):
-                val += y[nq + j, l] * Ef.modal[e, j]
-            dyn[e, l] = val
+            dyn[e, l] = modal_effect(y, nq, l, modal_e)
             stat[e, l] = 0.0
     for w in range(nw):
         P = V.static_load[w]

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..coupling.system import Tables
 from ..coupling.kernels import (LANES, effect_values, ix, lane_count, lanes_of, make_stage_work_jit, make_time_part_jit,
-                                rhs, step_kernel, time_part)
+                                modal_acceleration, modal_effect, rhs, step_kernel, time_part)
 
 #: |state| above this (m, rad, m/s, modal units) is a blown-up run.
 DIVERGENCE_LIMIT = 1e3
@@ -279,6 +279,7 @@ def _integrate_tail(y, t, steps_left, dt, S, mon, members, todo, n_members, obse
     oq, ov = nq, 2 * nq + nm
     h2 = 0.5 * dt
     h6 = dt / 6.0
+    yT = y.T                     # (state row, member): the layout modal_effect reads
     for i in range(n_members):
         b = members[i]
         tl = t[b]
@@ -286,10 +287,7 @@ def _integrate_tail(y, t, steps_left, dt, S, mon, members, todo, n_members, obse
         while True:
             if taken < todo[i] or observe_end:
                 for e in range(ne):
-                    val = 0.0
-                    for j in range(nm):
-                        val += y[b, oq + j] * Ef.modal[e, j]
-                    dyn[e, 0] = val
+                    dyn[e, 0] = modal_effect(yT, oq, b, Ef.modal[e])
                     st[e, 0] = 0.0
                 _effect_extremes(mon, b, tl, dyn, st, 0)
             if taken == todo[i]:
@@ -300,13 +298,13 @@ def _integrate_tail(y, t, steps_left, dt, S, mon, members, todo, n_members, obse
                 c2 = 2.0 * Bt.zeta[j] * Bt.omega[j]
                 q = y[b, oq + j]
                 v = y[b, ov + j]
-                k1q, k1v = v, -c2 * v - w2 * q + 0.0
+                k1q, k1v = v, modal_acceleration(q, v, w2, c2, 0.0)
                 q2, v2 = q + h2 * k1q, v + h2 * k1v
-                k2q, k2v = v2, -c2 * v2 - w2 * q2 + 0.0
+                k2q, k2v = v2, modal_acceleration(q2, v2, w2, c2, 0.0)
                 q3, v3 = q + h2 * k2q, v + h2 * k2v
-                k3q, k3v = v3, -c2 * v3 - w2 * q3 + 0.0
+                k3q, k3v = v3, modal_acceleration(q3, v3, w2, c2, 0.0)
                 q4, v4 = q + dt * k3q, v + dt * k3v
-                k4q, k4v = v4, -c2 * v4 - w2 * q4 + 0.0
+                k4q, k4v = v4, modal_acceleration(q4, v4, w2, c2, 0.0)
                 q = q + h6 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
                 v = v + h6 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
                 y[b, oq + j] = q
