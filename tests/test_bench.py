@@ -22,3 +22,57 @@ def test_bench_bad_scenario_exit_2():
     p = subprocess.run([sys.executable, "-m", "vbi_env.cli", "bench", "--scenario", "no/such.toml", "--json"],
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 2 and "Traceback" not in p.stderr
+
+
+def _direct_useful_flops(system, count):
+    """The useful-work count from the kinematics kernel: each wheel's position
+    at every step, on the deck or not, and the steps after every wheel has
+    passed the far end (the bridge-only tail)."""
+    import numpy as np
+
+    from vbi_env.coupling.kernels import vehicle_travel
+
+    S, K = system.tables, system.kin
+    V, L = S.vehicle, S.bridge.length
+    n = int(system.n_steps[0])
+    t = float(np.ravel(system.t0_s)[0]) + system.dt_s * np.arange(n)
+    s, v, a = (np.zeros((V.n_vehicles, n)) for _ in range(3))
+    vehicle_travel(t, np.zeros(n, dtype=np.int64), K, s, v, a)
+    on = np.zeros(n)
+    gone = np.ones(n, dtype=bool)
+    for w in range(V.wheel_xi.shape[0]):
+        veh = V.wheel_vehicle[w]
+        d = K.direction[0, veh]
+        x = K.x_entry[0, veh] + d * (s[veh] + V.wheel_xi[w])
+        on += (x >= 0.0) & (x <= L)
+        gone &= (x > L) if d > 0 else (x < 0.0)
+    n_tail = int(gone.sum())
+    nw = V.wheel_xi.shape[0]
+    return ((n - n_tail) * (count.step - nw * count.deck_per_wheel) + on.sum() * count.deck_per_wheel
+            + n_tail * count.tail_step)
+
+
+def test_useful_flops_agree_with_the_wheel_positions():
+    """`vbi bench`'s useful work (each member's own wheels on the deck, the
+    bridge alone in the tail) from L / (v dt) per wheel matches a count from
+    every wheel's position at every step, for other speeds and timings too."""
+    import pathlib
+
+    from vbi_env.bench import useful_flops
+    from vbi_env.coupling.kernels import flop_count, flops_per_member_step
+    from vbi_env.scenario import load_scenario
+    from vbi_env.simulation import assemble
+
+    path = pathlib.Path(__file__).resolve().parents[1] / "scenarios" / "asvej_beam_scania_goldhofer.toml"
+    for overrides in (None, {"vehicles.0.speed_kmh": 31.0, "vehicles.1.speed_kmh": 47.5,
+                             "vehicles.1.entry_time": 1.7, "free_vibration": 0.6}):
+        sc = load_scenario(path, overrides)
+        system = assemble([sc])
+        S = system.tables
+        count = flop_count(S)
+        assert count.step == flops_per_member_step(S)
+        n = int(system.n_steps[0])
+        estimate = useful_flops(count, sc, n, S.bridge.length, S.vehicle.wheel_vehicle)
+        direct = _direct_useful_flops(system, count)
+        assert abs(estimate / direct - 1.0) < 0.01, (estimate, direct)
+        assert estimate < 0.9 * count.step * n          # wheels are off the deck most of the run

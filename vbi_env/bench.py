@@ -111,11 +111,16 @@ def _single(sc, bridge, repeats: int) -> dict:
     return best
 
 
-def _batched(sc, sizes, flops_per_step: float, quiet: bool) -> list:
+def _batched(sc, sizes, tables, quiet: bool) -> list:
     """Throughput of :func:`vbi_env.simulate_batch` per batch size, with the
-    cost per member-step (ns) and the GFLOP/s it implies."""
+    cost per member-step (ns) and the GFLOP/s it implies: of the formulation
+    (``gflops``, every wheel on the deck) and of the members' useful work
+    (``useful_gflops``, :func:`useful_flops`)."""
+    from .coupling.kernels import flop_count
     from .simulation import simulate_batch
 
+    count = flop_count(tables)
+    length, wheel_vehicle = tables.bridge.length, tables.vehicle.wheel_vehicle
     rows = []
     bridges: dict = {}
     simulate_batch([sc], bridges=bridges)            # prime the bridge cache of simulate_batch
@@ -125,9 +130,11 @@ def _batched(sc, sizes, flops_per_step: float, quiet: bool) -> list:
         out = simulate_batch(members, bridges=bridges)
         wall = time.perf_counter() - t0
         steps = int(sum(r.n_steps for r in out))
+        useful = [useful_flops(count, m, r.n_steps, length, wheel_vehicle) for m, r in zip(members, out)]
         rows.append({"batch_size": n, "wall_s": wall, "crossings_per_s": n / wall,
                      "ns_per_member_step": wall / steps * 1e9, "us_per_member_step": wall / steps * 1e6,
-                     "gflops": flops_per_step * steps / wall / 1e9})
+                     "gflops": count.step * steps / wall / 1e9,
+                     "useful_gflops": None if None in useful else sum(useful) / wall / 1e9})
         _log(f"bench: batch {n:4d}: {wall:7.2f} s, {n / wall:8.1f} crossings/s, "
              f"{wall / steps * 1e9:8.0f} ns/member-step", quiet)
     return rows
@@ -140,6 +147,28 @@ def _scaling(rows) -> float | None:
     if not one or big[0]["batch_size"] == 1:
         return None
     return one[0]["ns_per_member_step"] / big[0]["ns_per_member_step"]
+
+
+def useful_flops(count, scenario, n_steps: int, bridge_length_m: float, wheel_vehicle) -> float | None:
+    """Flops a constant-speed crossing needs over its ``n_steps`` steps: the
+    deck work of its own wheels while they are on the deck only, and the
+    bridge alone in its free vibration (``count``:
+    :class:`~vbi_env.coupling.kernels.FlopCount`).
+
+    A wheel of a vehicle at speed ``v`` is on the deck for ``L / (v dt)``
+    steps; the last ``free_vibration / dt`` steps are the bridge-only tail.
+    This is the work the member itself needs: a block's lanes also do the
+    deck work of wheels on the deck in another lane, and a GFLOP/s from it
+    is the rate of useful work.  None for a vehicle with a speed profile."""
+    if any(v.speed_profile for v in scenario.vehicles):
+        return None
+    dt = scenario.dt_s
+    n_tail = min(n_steps, round(scenario.free_vibration_s / dt))
+    n_coupled = n_steps - n_tail
+    speeds = [v.speed_mps for v in scenario.vehicles]
+    on_steps = sum(min(bridge_length_m / (speeds[int(veh)] * dt), n_coupled) for veh in wheel_vehicle)
+    off_deck_step = count.step - len(wheel_vehicle) * count.deck_per_wheel
+    return n_coupled * off_deck_step + on_steps * count.deck_per_wheel + n_tail * count.tail_step
 
 
 def measure_peak_gflops(n: int = PEAK_MATMUL_N, repeats: int = 3) -> float:
@@ -198,7 +227,7 @@ def _beam_case(path, sizes, quiet: bool) -> dict:
     import tempfile
 
     from .bridge import build_bridge
-    from .coupling.kernels import flops_per_member_step
+    from .coupling.kernels import flop_count
     from .scenario import load_scenario
     from .simulation import assemble, simulate, simulate_batch
 
@@ -218,11 +247,15 @@ def _beam_case(path, sizes, quiet: bool) -> dict:
             else:
                 os.environ["VBI_CACHE_DIR"] = old
     _log(f"bench: beam two-truck crossing, cold (bridge not cached): {cold * 1e3:.1f} ms", quiet)
-    flops = flops_per_member_step(assemble([sc]).tables)
-    rows = _batched(sc, sizes, flops, quiet)
+    system = assemble([sc])
+    tables, n_steps = system.tables, int(system.n_steps[0])
+    count = flop_count(tables)
+    useful = useful_flops(count, sc, n_steps, tables.bridge.length, tables.vehicle.wheel_vehicle)
+    rows = _batched(sc, sizes, tables, quiet)
     best = max(rows, key=lambda r: r["crossings_per_s"])
     return {"scenario": str(path), "cold_crossing_s": cold, "batch": rows, "crossings_per_s": best["crossings_per_s"],
-            "flops_per_member_step": flops, "batch64_member_cost_ratio": _scaling(rows)}
+            "flops_per_member_step": count.step, "useful_flops_per_member_step": None if useful is None else useful / n_steps,
+            "batch64_member_cost_ratio": _scaling(rows)}
 
 
 def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False, batch_sizes=None,
@@ -238,7 +271,7 @@ def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False,
     import numba
 
     from .bridge import build_bridge
-    from .coupling.kernels import flops_per_member_step
+    from .coupling.kernels import flop_count
     from .scenario import load_scenario
     from .simulation import simulate, simulate_batch
 
@@ -272,11 +305,13 @@ def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False,
     _log(f"bench: single crossing {single_s * 1e3:.1f} ms (assemble {breakdown['assemble_s'] * 1e3:.1f}, "
          f"integrate {breakdown['integrate_s'] * 1e3:.1f} = {one['integrate_us_per_step']:.1f} us/step, "
          f"results {breakdown['results_s'] * 1e3:.1f})", quiet)
-    flops = flops_per_member_step(system.tables)
-    batch = _batched(sc, sizes, flops, quiet)
+    count = flop_count(system.tables)
+    useful = useful_flops(count, sc, n_steps, system.tables.bridge.length, system.tables.vehicle.wheel_vehicle)
+    useful_per_step = None if useful is None else useful / n_steps
+    batch = _batched(sc, sizes, system.tables, quiet)
     best_batch = max(batch, key=lambda r: r["crossings_per_s"])
     peak = measure_peak_gflops(512 if quick else PEAK_MATMUL_N)
-    _log(f"bench: {flops:.0f} flops per member-step; best {best_batch['gflops']:.2f} GFLOP/s of a measured "
+    _log(f"bench: {count.step:.0f} flops per member-step; best {best_batch['gflops']:.2f} GFLOP/s of a measured "
          f"{peak:.1f} GFLOP/s matmul peak ({best_batch['gflops'] / peak:.1%})", quiet)
 
     process = _processes(sc, max(sizes), workers, quiet) if workers and int(workers) > 1 else None
@@ -299,7 +334,8 @@ def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False,
         "single_crossing_s": single_s, "single_breakdown_s": breakdown,
         "integrate_us_per_step": one["integrate_us_per_step"], "batch": batch,
         "batch64_member_cost_ratio": _scaling(batch),
-        "flops_per_member_step": flops, "gflops_best": best_batch["gflops"], "peak_gflops_matmul": peak,
+        "flops_per_member_step": count.step, "gflops_best": best_batch["gflops"], "peak_gflops_matmul": peak,
+        "useful_flops_per_member_step": useful_per_step, "useful_gflops_best": best_batch["useful_gflops"],
         "process": process, "reference_rtol": rtol if reference else None, **ref,
         "speedup_vs_reference_integration_only": (
             ref["reference_s"] / (breakdown["integrate_s"] * ref["reference_steps"] / n_steps))
@@ -368,6 +404,10 @@ def print_bench(out: dict, file=sys.stdout) -> None:
     print(f"  formulation          {out['flops_per_member_step']:9.0f} flops per member-step; "
           f"{out['gflops_best']:.2f} GFLOP/s = {out['gflops_best'] / out['peak_gflops_matmul']:.1%} of the "
           f"measured matmul peak {out['peak_gflops_matmul']:.1f} GFLOP/s", file=file)
+    if out.get("useful_gflops_best") is not None:
+        print(f"  useful work          {out['useful_flops_per_member_step']:9.0f} flops per member-step (each "
+              f"member's own wheels on the deck, bridge-only tail); {out['useful_gflops_best']:.2f} GFLOP/s = "
+              f"{out['useful_gflops_best'] / out['peak_gflops_matmul']:.1%} of the peak", file=file)
     if out.get("process"):
         p = out["process"]
         print(f"  {p['workers']} processes          {p['crossings_per_s']:9.1f} crossings/s", file=file)

@@ -664,9 +664,8 @@ def effect_values(y, members, S, K, tp, F, dyn, stat, lanes):
 
     The effect tables are laid out (line, x, effect), so one table cell of a
     wheel holds every effect's value side by side."""
-    V, Bt, Ef = S.vehicle, S.bridge, S.effect
+    V, Ef = S.vehicle, S.effect
     nq = V.minv.shape[0]
-    nm = Bt.omega.shape[0]
     nw = V.wheel_xi.shape[0]
     ne = Ef.modal.shape[0]
     W = lane_count(lanes, y.shape[1])
@@ -696,16 +695,26 @@ def effect_values(y, members, S, K, tp, F, dyn, stat, lanes):
 
 
 # ------------------------------------------------------------- cost model
-def flops_per_member_step(S) -> float:
+class FlopCount(NamedTuple):
     """Floating-point operations of one RK4 step of one member, counted from
-    the formulation (the loops above, every wheel; a multiply-add counts 2,
-    the software tanh 40).  The kernels skip the deck work of wheels off the
-    deck in every lane, so a GFLOP/s from this count is an effective rate.
+    the formulation (the loops above; a multiply-add counts 2, the software
+    tanh 40)."""
+
+    step: float             # every wheel on the deck: the formulation's count
+    deck_per_wheel: float   # of which one wheel on the deck adds (the kernels skip it off the deck)
+    tail_step: float        # a bridge-only step (every wheel past the deck for good)
+
+
+def flop_count(S) -> FlopCount:
+    """The :class:`FlopCount` of the tables ``S``.
 
     Per step: two time parts (t + dt/2 without, t + dt with the residual
     shapes), four right-hand sides, one solve of the residual loop
     (``n_iter`` sweeps of two low-rank products) and three reuses, the
-    effects once, the RK4 updates.
+    effects once, the RK4 updates.  The deck part of a wheel: its mode-shape
+    lookups in both time parts, its residual shapes, its deck terms in the
+    four tyre compressions and modal loads, its share of the residual loop,
+    its effect terms.
     """
     V, Bt, Ef, O = S.vehicle, S.bridge, S.effect, S.options
     nw = V.wheel_xi.shape[0]
@@ -727,4 +736,14 @@ def flops_per_member_step(S) -> float:
     reuse = nw * 4
     effects = ne * (nm * 2 + nw * 12)
     rk4 = n * 10
-    return float(2 * time_part + residual_shapes + 4 * rhs + solve + 3 * reuse + effects + rk4)
+    step = 2 * time_part + residual_shapes + 4 * rhs + solve + 3 * reuse + effects + rk4
+    deck = 2 * (2 * nm * 6) + nr * 6 + 4 * (nm * 8 + nm * 2) + O.n_iter * nr * 4 + ne * 12
+    tail = nm * (4 * 8 + 10) + ne * nm * 2                          # 4 stages and the update per mode; effects
+    return FlopCount(float(step), float(deck), float(tail))
+
+
+def flops_per_member_step(S) -> float:
+    """The formulation's flops per member-step, every wheel on the deck
+    (:func:`flop_count`).  The kernels skip the deck work of wheels off the
+    deck in every lane, so a GFLOP/s from this count is an effective rate."""
+    return flop_count(S).step
