@@ -13,7 +13,11 @@ whole crossing + 1 s free vibration; default ``scenarios/asvej_bench.toml``, the
 * ``reference_s`` - the tight-tolerance ``solve_ivp`` reference
   (:func:`vbi_env.solver.reference.integrate_reference`, DOP853, rtol 1e-9)
   of the same crossing, ``speedup_vs_reference = reference_s / single_crossing_s``,
-* ``daf_rel_diff_vs_reference`` - max over effects of |DAF_fast / DAF_ref - 1|.
+* ``daf_rel_diff_vs_reference`` - max over effects of |DAF_fast / DAF_ref - 1|,
+* ``flops_per_member_step`` / ``gflops_best`` - the formulation's count (every
+  wheel on the deck) and the rate it implies, against ``peak_gflops_matmul``
+  (a dense matmul timed in the same run); ``useful_flops_per_member_step`` /
+  ``useful_gflops_best`` - the work the members need (:func:`useful_flops`).
 
 Optionally (``workers``) the throughput of local worker processes
 (:class:`vbi_env.executors.ProcessExecutor`) on the largest batch.
