@@ -24,10 +24,10 @@ def test_bench_bad_scenario_exit_2():
     assert p.returncode == 2 and "Traceback" not in p.stderr
 
 
-def _direct_useful_flops(system, count):
-    """The useful-work count from the kinematics kernel: each wheel's position
-    at every step, on the deck or not, and the steps after every wheel has
-    passed the far end (the bridge-only tail)."""
+def _direct_occupancy(system):
+    """Wheel-steps on the deck and bridge-only tail steps from the kinematics
+    kernel: each wheel's position at every step, and the steps after every
+    wheel has passed the far end."""
     import numpy as np
 
     from vbi_env.coupling.kernels import vehicle_travel
@@ -46,10 +46,7 @@ def _direct_useful_flops(system, count):
         x = K.x_entry[0, veh] + d * (s[veh] + V.wheel_xi[w])
         on += (x >= 0.0) & (x <= L)
         gone &= (x > L) if d > 0 else (x < 0.0)
-    n_tail = int(gone.sum())
-    nw = V.wheel_xi.shape[0]
-    return ((n - n_tail) * (count.step - nw * count.deck_per_wheel) + on.sum() * count.deck_per_wheel
-            + n_tail * count.tail_step)
+    return float(on.sum()), int(gone.sum())
 
 
 def test_useful_flops_agree_with_the_wheel_positions():
@@ -58,7 +55,7 @@ def test_useful_flops_agree_with_the_wheel_positions():
     every wheel's position at every step, for other speeds and timings too."""
     import pathlib
 
-    from vbi_env.bench import useful_flops
+    from vbi_env.bench import deck_occupancy, useful_flops
     from vbi_env.coupling.kernels import flop_count, flops_per_member_step
     from vbi_env.scenario import load_scenario
     from vbi_env.simulation import assemble
@@ -72,7 +69,12 @@ def test_useful_flops_agree_with_the_wheel_positions():
         count = flop_count(S)
         assert count.step == flops_per_member_step(S)
         n = int(system.n_steps[0])
+        nw = S.vehicle.wheel_xi.shape[0]
+        occ = deck_occupancy(sc, n, S.bridge.length, S.vehicle.wheel_vehicle)
+        on, tail = _direct_occupancy(system)
+        assert abs(occ.on_wheel_steps / on - 1.0) < 0.01, (occ, on)
+        assert abs(occ.tail_steps - tail) <= 0.01 * tail, (occ, tail)
         estimate = useful_flops(count, sc, n, S.bridge.length, S.vehicle.wheel_vehicle)
-        direct = _direct_useful_flops(system, count)
+        direct = count.crossing(nw, n, on, tail)
         assert abs(estimate / direct - 1.0) < 0.01, (estimate, direct)
         assert estimate < 0.9 * count.step * n          # wheels are off the deck most of the run

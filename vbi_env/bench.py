@@ -28,6 +28,7 @@ import os
 import pathlib
 import sys
 import time
+from typing import NamedTuple
 
 import numpy as np
 
@@ -153,26 +154,38 @@ def _scaling(rows) -> float | None:
     return one[0]["ns_per_member_step"] / big[0]["ns_per_member_step"]
 
 
-def useful_flops(count, scenario, n_steps: int, bridge_length_m: float, wheel_vehicle) -> float | None:
-    """Flops a constant-speed crossing needs over its ``n_steps`` steps: the
-    deck work of its own wheels while they are on the deck only, and the
-    bridge alone in its free vibration (``count``:
-    :class:`~vbi_env.coupling.kernels.FlopCount`).
+class DeckOccupancy(NamedTuple):
+    """How much of a crossing its wheels spend on the deck."""
 
-    A wheel of a vehicle at speed ``v`` is on the deck for ``L / (v dt)``
-    steps; the last ``free_vibration / dt`` steps are the bridge-only tail.
-    This is the work the member itself needs: a block's lanes also do the
-    deck work of wheels on the deck in another lane, and a GFLOP/s from it
-    is the rate of useful work.  None for a vehicle with a speed profile."""
+    on_wheel_steps: float   # wheel-steps with the wheel on the deck, summed over the wheels
+    tail_steps: int         # last steps with every wheel past the deck (the bridge alone)
+
+
+def deck_occupancy(scenario, n_steps: int, bridge_length_m: float, wheel_vehicle) -> DeckOccupancy | None:
+    """The :class:`DeckOccupancy` of a constant-speed crossing of ``n_steps``
+    steps: a wheel of a vehicle at speed ``v`` is on the deck for ``L / (v dt)``
+    steps, and the last ``free_vibration / dt`` steps are the bridge alone.
+    None for a vehicle with a speed profile."""
     if any(v.speed_profile for v in scenario.vehicles):
         return None
     dt = scenario.dt_s
-    n_tail = min(n_steps, round(scenario.free_vibration_s / dt))
-    n_coupled = n_steps - n_tail
+    tail = min(n_steps, round(scenario.free_vibration_s / dt))
     speeds = [v.speed_mps for v in scenario.vehicles]
-    on_steps = sum(min(bridge_length_m / (speeds[int(veh)] * dt), n_coupled) for veh in wheel_vehicle)
-    off_deck_step = count.step - len(wheel_vehicle) * count.deck_per_wheel
-    return n_coupled * off_deck_step + on_steps * count.deck_per_wheel + n_tail * count.tail_step
+    on = sum(min(bridge_length_m / (speeds[int(veh)] * dt), n_steps - tail) for veh in wheel_vehicle)
+    return DeckOccupancy(on, tail)
+
+
+def useful_flops(count, scenario, n_steps: int, bridge_length_m: float, wheel_vehicle) -> float | None:
+    """Flops a constant-speed crossing needs over its ``n_steps`` steps
+    (``count``: :class:`~vbi_env.coupling.kernels.FlopCount`): the deck work of
+    its own wheels while they are on the deck only (:func:`deck_occupancy`),
+    and the bridge alone in its free vibration.  A block's lanes also do the
+    deck work of wheels on the deck in another lane; a GFLOP/s from this count
+    is the rate of useful work.  None for a vehicle with a speed profile."""
+    occ = deck_occupancy(scenario, n_steps, bridge_length_m, wheel_vehicle)
+    if occ is None:
+        return None
+    return count.crossing(len(wheel_vehicle), n_steps, occ.on_wheel_steps, occ.tail_steps)
 
 
 def measure_peak_gflops(n: int = PEAK_MATMUL_N, repeats: int = 3) -> float:

@@ -704,6 +704,14 @@ class FlopCount(NamedTuple):
     deck_per_wheel: float   # of which one wheel on the deck adds (the kernels skip it off the deck)
     tail_step: float        # a bridge-only step (every wheel past the deck for good)
 
+    def crossing(self, n_wheels: int, n_steps: int, on_wheel_steps: float, tail_steps: int) -> float:
+        """Flops of a crossing of ``n_steps`` steps whose wheels are on the deck
+        ``on_wheel_steps`` wheel-steps in all and whose last ``tail_steps``
+        steps are the bridge alone: the work the member itself needs."""
+        off_deck_step = self.step - n_wheels * self.deck_per_wheel
+        return ((n_steps - tail_steps) * off_deck_step + on_wheel_steps * self.deck_per_wheel
+                + tail_steps * self.tail_step)
+
 
 def flop_count(S) -> FlopCount:
     """The :class:`FlopCount` of the tables ``S``.
