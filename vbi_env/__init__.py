@@ -58,7 +58,8 @@ def simulate(sc, record_history: bool = True, bridge=None):
     return _simulate(sc, record_history=record_history, bridge=bridge)
 
 
-def simulate_batch(scenarios, record_history: bool = False, bridges=None, progress: bool = False):
+def simulate_batch(scenarios, record_history: bool = False, bridges=None, progress: bool = False,
+                   backend: str = "cpu"):
     """Simulate many crossings, batching compatible ones into one integration.
 
     Crossings that differ only in speeds, entry times, speed profiles or roads
@@ -75,15 +76,26 @@ def simulate_batch(scenarios, record_history: bool = False, bridges=None, progre
         A bridge cache keyed by configuration (default: the process-wide store).
     progress : bool
         Show a progress bar over the groups on stderr.
+    backend : {"cpu", "cuda"}
+        ``"cpu"``: the CPU kernels on every core.  ``"cuda"``: one GPU thread
+        per crossing (needs the ``[cuda]`` extra and a CUDA device); the
+        same results as ``"cpu"``, worth it from thousands of crossings on.
 
     Returns
     -------
     list of Result
         In input order.
+
+    Raises
+    ------
+    ScenarioError
+        Bad input, an unknown ``backend``, or ``backend="cuda"`` where
+        numba-cuda or a device is missing (one line saying which).
     """
     from .simulation import simulate_batch as _simulate_batch
 
-    return _simulate_batch(scenarios, record_history=record_history, bridges=bridges, progress=progress)
+    return _simulate_batch(scenarios, record_history=record_history, bridges=bridges, progress=progress,
+                           backend=backend)
 
 
 def record(result, path, spawn: bool = False):

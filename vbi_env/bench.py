@@ -723,3 +723,121 @@ def print_work_precision(out: dict, file=sys.stdout) -> None:
                   f"{r['error_range'][1]:.1e}): {r['min']:.0f}x .. {r['max']:.0f}x (median {r['median']:.0f}x)", file=file)
     if out["plot"]:
         print(f"  plot: {out['plot']}", file=file)
+
+
+#: Batch sizes of ``vbi bench --backend cuda`` (``--quick``: a smoke run that the simulator can take).
+CUDA_BATCH_SIZES = (1024, 4096, 16384, 65536)
+QUICK_CUDA_BATCH_SIZES = (4,)
+#: Batch of the CPU run beside it, and how many of the GPU's members are compared with the CPU's.
+CUDA_CPU_BATCH = 256
+
+
+def run_backend_bench(scenario: str | os.PathLike | None = None, *, backend: str = "cuda", quick: bool = False,
+                      batch_sizes=None, cpu_batch: int | None = None, quiet: bool = False,
+                      overrides: dict | None = None) -> dict:
+    """Batched throughput on ``backend`` beside the CPU kernels, in one run;
+    returns the ``vbi bench --backend cuda --json`` dict.
+
+    The CPU runs ``cpu_batch`` members (default :data:`CUDA_CPU_BATCH`), the
+    backend the first warm-up batch and then each of ``batch_sizes``
+    (default :data:`CUDA_BATCH_SIZES`); the members are those of
+    :func:`batch_members` (seeded by the batch size), so the first
+    ``cpu_batch`` members of the CPU's batch are rerun on the backend and
+    compared, effect by effect (largest relative difference of the dynamic
+    extremes and DAFs).  Walls are :func:`vbi_env.simulate_batch` calls:
+    assembly, transfers, integration and results.
+    """
+    from .scenario import load_scenario
+    from .simulation import simulate_batch
+    from .solver.fixed_step import check_backend
+
+    check_backend(backend)
+    path = scenario_path(scenario) if scenario else default_scenario_path()
+    overrides = dict(overrides or {})
+    if quick:
+        overrides.setdefault("road.approach_length", 5.0)
+        overrides.setdefault("free_vibration", 0.2)
+    sc = load_scenario(path, overrides or None)
+    sizes = tuple(batch_sizes or (QUICK_CUDA_BATCH_SIZES if quick else CUDA_BATCH_SIZES))
+    n_cpu = int(cpu_batch or (min(sizes) if quick else CUDA_CPU_BATCH))
+    t_all = time.perf_counter()
+    bridges: dict = {}
+    warm = batch_members(sc, 2, seed=0)
+    simulate_batch([sc], bridges=bridges)                    # the bridge built, the CPU's lone-member kernels ...
+    simulate_batch(warm, bridges=bridges)                    # ... and its block kernels warm
+    t0 = time.perf_counter()
+    simulate_batch(warm, bridges=bridges, backend=backend)   # the backend's kernel compiled (or loaded)
+    first_s = time.perf_counter() - t0
+    _log(f"bench: {backend} ({_device_name(backend)}): first call (kernel compile) {first_s:.2f} s", quiet)
+    cpu_members = batch_members(sc, n_cpu, seed=n_cpu)
+    t0 = time.perf_counter()
+    cpu_out = simulate_batch(cpu_members, bridges=bridges)
+    cpu_wall = time.perf_counter() - t0
+    _log(f"bench: cpu, batch {n_cpu}: {cpu_wall:.2f} s, {n_cpu / cpu_wall:.1f} crossings/s", quiet)
+    dev_out = simulate_batch(cpu_members, bridges=bridges, backend=backend)
+    diff = max(_result_rel_diff(a, b) for a, b in zip(cpu_out, dev_out))
+    _log(f"bench: {backend}, the same {n_cpu} crossings: largest relative difference from the cpu {diff:.1e}", quiet)
+    rows = []
+    for n in sizes:
+        members = batch_members(sc, n, seed=n)
+        t0 = time.perf_counter()
+        out = simulate_batch(members, bridges=bridges, backend=backend)
+        wall = time.perf_counter() - t0
+        steps = int(sum(r.n_steps for r in out))
+        rows.append({"batch_size": n, "wall_s": wall, "crossings_per_s": n / wall,
+                     "ns_per_member_step": wall / steps * 1e9})
+        _log(f"bench: {backend}, batch {n:6d}: {wall:7.2f} s, {n / wall:9.1f} crossings/s", quiet)
+    best = max(rows, key=lambda r: r["crossings_per_s"])
+    cpu_rate = n_cpu / cpu_wall
+    return {"scenario": str(path), "scenario_name": sc.name, "quick": bool(quick), "backend": backend,
+            "device": _device_name(backend), "float": "float64",
+            "cpu": {"batch_size": n_cpu, "wall_s": cpu_wall, "crossings_per_s": cpu_rate,
+                    "cpu_count": os.cpu_count(), "numba_threads": _numba_threads()},
+            "first_call_s": first_s, "max_rel_diff_vs_cpu": diff, "batch": rows,
+            "crossings_per_s": best["crossings_per_s"], "crossings_per_s_batch_size": best["batch_size"],
+            "speedup_vs_cpu": best["crossings_per_s"] / cpu_rate, "total_wall_s": time.perf_counter() - t_all}
+
+
+def _numba_threads() -> int:
+    import numba
+
+    return int(numba.get_num_threads())
+
+
+def _device_name(backend: str) -> str:
+    if backend != "cuda":
+        return "cpu"
+    from numba import config, cuda
+
+    if config.ENABLE_CUDASIM:
+        return "numba-cuda simulator"
+    name = cuda.get_current_device().name
+    return name.decode() if isinstance(name, bytes) else str(name)
+
+
+def _result_rel_diff(a, b) -> float:
+    """Largest relative difference between two results of one crossing: every
+    effect's static and dynamic extremes, DAF and peak, and the wheel-force extremes."""
+    def rel(x, y):
+        if x is None or y is None:
+            return 0.0 if x is y else float("inf")
+        scale = max(abs(x), abs(y))
+        return 0.0 if scale == 0.0 else abs(x - y) / scale
+
+    worst = max(rel(a.wheel_force_max_N, b.wheel_force_max_N), rel(a.wheel_force_min_N, b.wheel_force_min_N))
+    for ea, eb in zip(a.effects, b.effects):
+        for key in ("static_extreme", "dynamic_extreme", "daf", "peak"):
+            worst = max(worst, rel(ea[key], eb[key]))
+    return worst
+
+
+def print_backend_bench(out: dict, file=sys.stdout) -> None:
+    cpu = out["cpu"]
+    print(f"benchmark {out['scenario_name']} on {out['backend']} ({out['device']}, {out['float']})", file=file)
+    print(f"  cpu, batch {cpu['batch_size']:6d}       {cpu['crossings_per_s']:10.1f} crossings/s "
+          f"({cpu['numba_threads']} threads)", file=file)
+    for r in out["batch"]:
+        print(f"  {out['backend']}, batch {r['batch_size']:6d}      {r['crossings_per_s']:10.1f} crossings/s "
+              f"({r['wall_s']:.2f} s)", file=file)
+    print(f"  best {out['crossings_per_s']:.1f} crossings/s = {out['speedup_vs_cpu']:.1f}x the cpu; largest relative "
+          f"difference from the cpu results {out['max_rel_diff_vs_cpu']:.1e}", file=file)

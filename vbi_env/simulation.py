@@ -397,8 +397,9 @@ def objective_parts(sc: Scenario, names: list, effects: list):
     return np.array(dafs, float), np.array(peaks, float)
 
 
-def run_system(system: CoupledSystem, record_history: bool = False):
-    """Integrate an assembled batch to its end; returns (Monitor, History|None)."""
+def run_system(system: CoupledSystem, record_history: bool = False, backend: str = "cpu"):
+    """Integrate an assembled batch to its end on ``backend`` (``"cpu"`` or
+    ``"cuda"``); returns (Monitor, History|None)."""
     B = system.batch_size
     y = system.initial_state()
     t = system.t0_s.copy()
@@ -409,7 +410,7 @@ def run_system(system: CoupledSystem, record_history: bool = False):
     # without a history nothing reads the vehicles once they have left the deck: the free vibration
     # after it integrates the bridge alone (the same extremes, bit for bit)
     advance(system, y, t, int(steps_left.max()), steps_left, monitor, history, observe_end=True,
-            tail_bridge_only=not record_history)
+            tail_bridge_only=not record_history, backend=backend)
     return monitor, history
 
 
@@ -452,7 +453,7 @@ def simulate(sc: Scenario, record_history: bool = True, bridge=None) -> Result:
 
 
 def simulate_batch(scenarios, record_history: bool = False, bridges: dict | None = None,
-                   progress: bool = False) -> list[Result]:
+                   progress: bool = False, backend: str = "cpu") -> list[Result]:
     """Simulate many crossings, batching compatible ones into one integration.
 
     Members are grouped by bridge, vehicle types, effects and solver settings,
@@ -462,8 +463,13 @@ def simulate_batch(scenarios, record_history: bool = False, bridges: dict | None
     one group.  Results come back in input order.  ``bridges`` caches built bridges by
     their configuration (default: the process-wide store of
     :func:`shared_bridge`).  ``progress``: a tqdm bar over the groups on stderr.
+    ``backend``: ``"cpu"`` (the CPU kernels) or ``"cuda"`` (one GPU thread per
+    crossing, :mod:`vbi_env.solver.cuda`; the same results).
     """
     from .cache import bridge_store
+    from .solver.fixed_step import check_backend
+
+    check_backend(backend)
 
     if isinstance(scenarios, Scenario) or not isinstance(scenarios, Iterable) or isinstance(scenarios, (str, dict)):
         raise TypeError(f"scenarios = {_short_repr(scenarios)}: expected a list of vbi_env.Scenario")
@@ -489,7 +495,7 @@ def simulate_batch(scenarios, record_history: bool = False, bridges: dict | None
             bridges[key] = build_bridge(members[0].bridge_config, members[0].base_dir)
         start = time.perf_counter()
         system = assemble(members, bridge=bridges[key])
-        monitor, history = run_system(system, record_history)
+        monitor, history = run_system(system, record_history, backend)
         wall = (time.perf_counter() - start) / len(members)
         for i, r in zip(idx, collect_results(members, system, monitor, wall, history)):
             results[i] = r

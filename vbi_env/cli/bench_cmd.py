@@ -29,6 +29,10 @@ def add_parser(sub):
     p.add_argument("--friction", choices=("smooth", "none"), default=None,
                    help="with --work-precision: the friction law both solvers run (default: the scenario's if "
                         "solve_ivp can integrate it, else smooth)")
+    p.add_argument("--backend", choices=("cpu", "cuda"), default="cpu",
+                   help="cuda: batched throughput on the GPU (one thread per crossing, extra [cuda]) at batch "
+                        "sizes 1024 .. 65536 (or --batch-sizes) beside the CPU at batch 256 in the same run, and "
+                        "the largest relative difference of their results")
     add_common(p)
     p.set_defaults(func=run)
 
@@ -51,7 +55,11 @@ def run(args) -> dict:
     if (args.plot or args.friction) and not args.work_precision:
         raise ScenarioError("--plot and --friction need --work-precision")
     if args.work_precision:
+        if args.backend != "cpu":
+            raise ScenarioError("--work-precision measures the CPU kernels: leave out --backend")
         return _work_precision(args, scenario)
+    if args.backend != "cpu":
+        return _backend(args, scenario, sizes)
     out = run_bench(scenario, quick=args.quick, batch_sizes=sizes, repeats=args.repeats,
                     reference=not args.no_reference, rtol=args.rtol, workers=args.workers,
                     overrides=parse_sets(args.set))
@@ -70,4 +78,19 @@ def _work_precision(args, scenario) -> dict:
                              plot=args.plot)
     if not args.json:
         print_work_precision(out, file=sys.stdout)
+    return out
+
+
+def _backend(args, scenario, sizes) -> dict:
+    from ..bench import print_backend_bench, run_backend_bench
+    from ..errors import ScenarioError
+    from ..scenario import parse_sets
+
+    if args.workers or args.no_reference or args.rtol or args.repeats:
+        raise ScenarioError("--backend cuda measures batched throughput only: leave out --workers, --no-reference, "
+                            "--rtol and --repeats")
+    out = run_backend_bench(scenario, backend=args.backend, quick=args.quick, batch_sizes=sizes,
+                            overrides=parse_sets(args.set))
+    if not args.json:
+        print_backend_bench(out, file=sys.stdout)
     return out

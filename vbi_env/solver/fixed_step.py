@@ -25,6 +25,7 @@ import numba as nb
 import numpy as np
 
 from ..coupling.system import Tables
+from ..errors import ScenarioError
 from ..coupling.kernels import (FRICTION_COULOMB, LANES, coulomb_friction, effect_values, ix, lane_count, lanes_of,
                                 make_stage_work_jit, make_time_part_jit, modal_acceleration, modal_effect, rhs,
                                 step_kernel, time_part)
@@ -530,8 +531,21 @@ def _lpt_owners(sorted_steps, workers):
     return owner
 
 
+#: The backends of :func:`advance`: the CPU kernels and the CUDA kernel (:mod:`vbi_env.solver.cuda`).
+BACKENDS = ("cpu", "cuda")
+
+
+def check_backend(backend) -> str:
+    """``backend`` if it names one of :data:`BACKENDS`, else a one-line
+    :class:`~vbi_env.errors.ScenarioError` (a ``ValueError``)."""
+    if not isinstance(backend, str) or backend not in BACKENDS:
+        raise ScenarioError(f"backend = {backend!r}: expected one of {', '.join(map(repr, BACKENDS))}")
+    return backend
+
+
 def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.ndarray, monitor: Monitor,
-            history: History | None = None, observe_end: bool = False, tail_bridge_only: bool = False) -> None:
+            history: History | None = None, observe_end: bool = False, tail_bridge_only: bool = False,
+            backend: str = "cpu") -> None:
     """Advance every member of ``system`` by up to ``n_steps`` RK4 steps in place.
 
     Parameters
@@ -554,7 +568,16 @@ def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.n
         state).  Every output of ``monitor`` is the same (bit for bit) except
         ``last_force``, and the vehicle rows of ``y`` stay at their values of
         that moment.  Not with a ``history``.
+    backend : {"cpu", "cuda"}
+        Where to integrate: the CPU kernels (both cores) or a CUDA device,
+        one thread per member (:func:`vbi_env.solver.cuda.advance_cuda`:
+        the same outputs, needs the extra ``cuda`` and a device).
     """
+    if check_backend(backend) == "cuda":
+        from .cuda import advance_cuda
+
+        advance_cuda(system, y, t, n_steps, steps_left, monitor, history, observe_end, tail_bridge_only)
+        return
     if history is None:
         history = History.empty(y.shape[0], 0, y.shape[1], system.n_wheels, len(system.effects))
         record = False
