@@ -751,7 +751,7 @@ def run_backend_bench(scenario: str | os.PathLike | None = None, *, backend: str
     from .simulation import simulate_batch
     from .solver.fixed_step import check_backend
 
-    check_backend(backend)
+    check_backend(backend, available=True)
     path = scenario_path(scenario) if scenario else default_scenario_path()
     overrides = dict(overrides or {})
     if quick:

@@ -109,10 +109,13 @@ class InProcessExecutor(_Base):
 
     kind = "inprocess"
 
-    def __init__(self, batch_size: int = 256):
+    def __init__(self, batch_size: int = 256, backend: str = "cpu"):
+        from .solver.fixed_step import check_backend
+
         if int(batch_size) < 1:
             raise ValueError(f"batch_size = {batch_size} must be >= 1")
         self.batch_size = int(batch_size)
+        self.backend = check_backend(backend, available=True)
         self.bridges: dict = {}
 
     def map_results(self, scenarios: Sequence) -> list:
@@ -120,7 +123,7 @@ class InProcessExecutor(_Base):
 
         out = []
         for chunk in _chunks(list(scenarios), self.batch_size):
-            out.extend(simulate_batch(chunk, record_history=False, bridges=self.bridges))
+            out.extend(simulate_batch(chunk, record_history=False, bridges=self.bridges, backend=self.backend))
         return out
 
     def map(self, scenarios: Sequence) -> list[dict]:
@@ -238,19 +241,23 @@ class RayExecutor(_Base):
 
 
 def make_executor(kind: str = "inprocess", workers: int | None = None, *, batch_size: int = 256,
-                  chunk_size: int | None = None, **kwargs) -> Executor:
+                  chunk_size: int | None = None, backend: str = "cpu", **kwargs) -> Executor:
     """``"inprocess"`` (default; also chosen for ``kind=None``), ``"process"``
     or ``"ray"``.  ``workers`` > 1 with ``kind=None`` means local processes
-    (what ``--workers N`` on the command line does)."""
+    (what ``--workers N`` on the command line does).  ``backend="cuda"``
+    (in-process only): the batches integrate on the GPU."""
+    from .errors import ScenarioError
+
+    if backend != "cpu" and (kind not in (None, "inprocess") or (workers and int(workers) > 1)):
+        raise ScenarioError(f"backend {backend!r} runs its batches in this process: leave out --executor and "
+                            "--workers")
     if kind is None:
         kind = "process" if workers and int(workers) > 1 else "inprocess"
     kind = str(kind).lower().replace("-", "").replace("_", "")
     if kind in ("inprocess", "local", "batched"):
-        return InProcessExecutor(batch_size=batch_size)
+        return InProcessExecutor(batch_size=batch_size, backend=backend)
     if kind in ("process", "processes"):
         return ProcessExecutor(workers=workers, chunk_size=chunk_size, **kwargs)
     if kind == "ray":
         return RayExecutor(workers=workers, chunk_size=chunk_size, **kwargs)
-    from .errors import ScenarioError
-
     raise ScenarioError(f"executor {kind!r} must be one of {', '.join(EXECUTOR_KINDS)}")

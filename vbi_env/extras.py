@@ -7,6 +7,7 @@ A crossing needs only the core dependencies.  The rest come with extras::
     pip install "vbi_env[viz]"          # rerun-sdk: --record, vbi_env.record
     pip install "vbi_env[distributed]"  # ray: --executor ray
     pip install "vbi_env[opensees]"     # openseespy, ospgrillage: bridge.model = "opensees"
+    pip install "vbi_env[cuda]"         # numba-cuda: simulate_batch(..., backend="cuda"), --backend cuda
 
 Code that needs one of these modules gets it through :func:`require`, so a
 missing extra is one line naming it (``vbi`` exits with status 2) rather than
@@ -28,6 +29,7 @@ EXTRAS = {
     "viz": ("rerun",),
     "distributed": ("ray",),
     "opensees": ("openseespy", "ospgrillage"),
+    "cuda": ("numba_cuda",),
 }
 
 

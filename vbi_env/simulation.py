@@ -469,7 +469,7 @@ def simulate_batch(scenarios, record_history: bool = False, bridges: dict | None
     from .cache import bridge_store
     from .solver.fixed_step import check_backend
 
-    check_backend(backend)
+    check_backend(backend, available=True)
 
     if isinstance(scenarios, Scenario) or not isinstance(scenarios, Iterable) or isinstance(scenarios, (str, dict)):
         raise TypeError(f"scenarios = {_short_repr(scenarios)}: expected a list of vbi_env.Scenario")

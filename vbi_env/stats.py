@@ -474,7 +474,7 @@ def _summaries(rows, seed: int) -> tuple:
 
 def monte_carlo(scenario, runs: int, seed: int = 0, vary=(), budget_s: float | None = None, out_dir=None,
                 fixed_road: bool = False, chunk: int = 16, progress: bool = True,
-                overrides: dict | None = None) -> StatsResult:
+                overrides: dict | None = None, backend: str = "cpu") -> StatsResult:
     """Run a Monte Carlo study of one crossing.
 
     Parameters
@@ -491,8 +491,13 @@ def monte_carlo(scenario, runs: int, seed: int = 0, vary=(), budget_s: float | N
     fixed_road : keep the scenario's ``road.seed`` for every run
     chunk : runs per :func:`simulate_batch` call
     overrides : dotted-key overrides applied to the scenario first (``--set``)
+    backend : ``"cpu"`` or ``"cuda"`` (:func:`simulate_batch`; on a GPU raise
+        ``chunk`` to thousands of runs)
     """
     from .simulation import simulate_batch
+    from .solver.fixed_step import check_backend
+
+    check_backend(backend, available=True)
 
     runs = integer(Where("runs"), runs, ge=1)
     seed = integer(Where("seed"), seed, ge=0)
@@ -527,7 +532,7 @@ def monte_carlo(scenario, runs: int, seed: int = 0, vary=(), budget_s: float | N
             break
         ks = range(len(rows), min(runs, len(rows) + chunk))
         values = [run_overrides(sc, varies, seed, k, keep_road) for k in ks]
-        results = simulate_batch([with_overrides(sc, v) for v in values], bridges=bridges)
+        results = simulate_batch([with_overrides(sc, v) for v in values], bridges=bridges, backend=backend)
         rows += [_row(k, v, r) for k, v, r in zip(ks, values, results)]
         if out_dir:
             write_runs_csv(rows, out_dir / RUNS_CSV)

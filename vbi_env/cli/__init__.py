@@ -98,6 +98,13 @@ def add_common(p: argparse.ArgumentParser) -> None:
                    help="show the Python traceback of an error (as vbi --debug)")
 
 
+def add_backend(p: argparse.ArgumentParser, default_chunk: int) -> None:
+    """``--backend cpu|cuda``: where the batched crossings integrate."""
+    p.add_argument("--backend", choices=("cpu", "cuda"), default="cpu",
+                   help="cuda: integrate each batch on the GPU, one thread per crossing (extra [cuda]); it pays "
+                        f"from thousands of crossings per batch, so raise --chunk from {default_chunk} to e.g. 4096")
+
+
 def add_allow_scripts(p: argparse.ArgumentParser) -> None:
     """``--allow-scripts``: accept a scenario whose bridge runs a Python script it names."""
     p.add_argument("--allow-scripts", action="store_true",

@@ -24,6 +24,9 @@ def add_parser(sub):
                    help="where crossings run (default: in-process batches; --workers N: processes)")
     p.add_argument("--no-record", action="store_true",
                    help="do not write the rerun recording of the worst crossing (DIR/best.rrd)")
+    p.add_argument("--backend", choices=("cpu", "cuda"), default="cpu",
+                   help="cuda: integrate the candidates' batches on the GPU, one thread per crossing (extra "
+                        "[cuda]); it pays for --method screen, whose batches hold thousands of crossings")
     add_common(p)
     add_allow_scripts(p)
     p.set_defaults(func=run)
@@ -37,7 +40,8 @@ def run(args) -> dict:
 
     output_dir("--out", args.out)
     sc = load_scenario(args.scenario, parse_sets(args.set), allow_scripts=args.allow_scripts)
-    executor = make_executor(args.executor, args.workers) if (args.executor or args.workers) else None
+    executor = (make_executor(args.executor, args.workers, backend=args.backend)
+                if (args.executor or args.workers or args.backend != "cpu") else None)
     try:
         out = run_search(sc, method=args.method, budget=args.budget, seed=args.seed,
                          out_dir=args.out, progress=not args.no_progress, executor=executor)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 
 from ..scenario import parse_sets
-from . import SCENARIO_HELP, add_common, count, output_dir, output_file, positive
+from . import SCENARIO_HELP, add_backend, add_common, count, output_dir, output_file, positive
 
 
 def add_parser(sub):
@@ -23,6 +23,7 @@ def add_parser(sub):
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key")
     p.add_argument("--chunk", type=count(1), default=16, help="runs per batched integration (default 16)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_backend(p, 16)
     add_common(p)
     p.set_defaults(func=run)
 
@@ -35,7 +36,7 @@ def run(args) -> dict:
     varies = [parse_vary(t) for t in args.vary]
     result = monte_carlo(args.scenario, args.runs, seed=args.seed, vary=varies, budget_s=args.budget_s,
                          out_dir=args.out, fixed_road=args.fixed_road, chunk=args.chunk,
-                         progress=not args.no_progress, overrides=parse_sets(args.set))
+                         progress=not args.no_progress, overrides=parse_sets(args.set), backend=args.backend)
     out = result.to_dict()
     if args.plot:
         out["plot"] = str(plot_stats(result, args.plot))

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 
 from ..scenario import load_scenario, parse_sets
-from . import SCENARIO_HELP, add_allow_scripts, add_common, count, output_file
+from . import SCENARIO_HELP, add_allow_scripts, add_backend, add_common, count, output_file
 
 
 def add_parser(sub):
@@ -20,6 +20,7 @@ def add_parser(sub):
     p.add_argument("--workers", type=count(1), default=None, help="run the crossings in N local processes")
     p.add_argument("--executor", choices=("inprocess", "process", "ray"), default=None,
                    help="where crossings run (default: in-process batches; --workers N: processes)")
+    add_backend(p, 64)
     add_common(p)
     add_allow_scripts(p)
     p.set_defaults(func=run)
@@ -37,7 +38,7 @@ def run(args) -> dict:
     sc = load_scenario(args.scenario, parse_sets(args.set), allow_scripts=args.allow_scripts)
     from ..executors import make_executor
 
-    with make_executor(args.executor, args.workers, batch_size=args.chunk) as executor:
+    with make_executor(args.executor, args.workers, batch_size=args.chunk, backend=args.backend) as executor:
         out = run_sweep(sc, params, progress=not args.no_progress, chunk=args.chunk, csv_path=args.csv,
                         executor=executor)
     if args.plot:

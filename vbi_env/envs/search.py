@@ -68,6 +68,7 @@ class ScenarioSearchEnv(gym.Env):
     | overrides   | dict or None      | None    | dotted-key overrides applied to the base      |
     | objective   | "daf"/"peak"/None | None    | overrides ``search.objective``                |
     | evaluator   | callable or None  | None    | ``f(X (n, d) physical) -> list of info dicts``; replaces the simulation (used by the search drivers to record history) |
+    | backend     | "cpu"/"cuda"      | "cpu"   | where the crossings integrate (``simulate_batch``); ``"cuda"`` pays in the vector env from thousands of ``num_envs`` |
 
     ## Vector Env and Autoreset
     :class:`~vbi_env.envs.vector.ScenarioSearchVectorEnv` (``num_envs=B``)
@@ -83,9 +84,12 @@ class ScenarioSearchEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, scenario, overrides: dict | None = None, objective: str | None = None,
-                 evaluator=None, render_mode=None):
+                 evaluator=None, render_mode=None, backend: str = "cpu"):
+        from ..solver.fixed_step import check_backend
+
         if evaluator is not None and not callable(evaluator):
             raise ValueError(f"evaluator = {evaluator!r}: expected a callable f(X) -> list of info dicts, or None")
+        self.backend = check_backend(backend, available=True)
         ov = check_overrides(overrides)
         if objective is not None:
             ov["search.objective"] = objective
@@ -105,7 +109,7 @@ class ScenarioSearchEnv(gym.Env):
             if len(out) < len(X):       # the evaluator's budget ended inside this batch
                 raise BudgetExhausted()
             return out
-        return evaluate_params(self.base, self.space, X, self._bridges)[0]
+        return evaluate_params(self.base, self.space, X, self._bridges, backend=self.backend)[0]
 
     def _obs(self):
         return np.zeros(1, np.float32)

@@ -37,11 +37,12 @@ class ScenarioSearchVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
     def __init__(self, scenario=None, num_envs: int = 8, overrides: dict | None = None, objective: str | None = None,
-                 evaluator=None, env: ScenarioSearchEnv | None = None):
-        """``env`` reuses an existing single env (its prepared base scenario
-        and evaluator) instead of building one from ``scenario``."""
+                 evaluator=None, env: ScenarioSearchEnv | None = None, backend: str = "cpu"):
+        """``env`` reuses an existing single env (its prepared base scenario,
+        evaluator and backend) instead of building one from ``scenario``."""
         self.num_envs = env_count("num_envs", num_envs)
-        self.env = env or ScenarioSearchEnv(scenario, overrides=overrides, objective=objective, evaluator=evaluator)
+        self.env = env or ScenarioSearchEnv(scenario, overrides=overrides, objective=objective, evaluator=evaluator,
+                                            backend=backend)
         self.single_action_space = self.env.action_space
         self.single_observation_space = self.env.observation_space
         self.action_space = batch_space(self.single_action_space, self.num_envs)

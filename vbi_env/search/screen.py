@@ -199,15 +199,17 @@ def entry_span_s(grid: ScreenGrid) -> float:
     return float(hi - lo)
 
 
-def single_histories(base: Scenario, grid: ScreenGrid, bridges: dict | None = None) -> tuple[list, list]:
+def single_histories(base: Scenario, grid: ScreenGrid, bridges: dict | None = None,
+                     backend: str = "cpu") -> tuple[list, list]:
     """Simulate every vehicle alone at every speed level of ``grid`` (one
-    batched :func:`simulate_batch` call, histories recorded); returns
+    batched :func:`simulate_batch` call on ``backend``, histories recorded); returns
     ``(singles, results)``: one :class:`SingleHistories` per vehicle and the
     flat list of :class:`~vbi_env.simulation.Result` (vehicle-major)."""
     extra = entry_span_s(grid) + 0.5
     scenarios = [single_vehicle_scenario(base, v, s, extra)
                  for v in range(grid.n_vehicles) for s in grid.speeds_kmh[v]]
-    results = simulate_batch(scenarios, record_history=True, bridges=shared_bridges() if bridges is None else bridges)
+    results = simulate_batch(scenarios, record_history=True, bridges=shared_bridges() if bridges is None else bridges,
+                             backend=backend)
     dt = base.dt_s
     singles, k = [], 0
     for v in range(grid.n_vehicles):
@@ -468,7 +470,7 @@ def screen_search(rec, seed: int, n_offsets: int = DEFAULT_OFFSETS):
     n_singles = min(MAX_SINGLES, max(nv, rec.budget // 2))
     jitter = float(np.random.default_rng(seed).random()) if seed else 0.0
     grid = screen_grid(base, space, allocate_levels(space, base, n_singles), n_offsets, jitter)
-    singles, results = single_histories(base, grid, rec.bridges)
+    singles, results = single_histories(base, grid, rec.bridges, getattr(rec.executor, "backend", "cpu"))
     screened = screen_all(base, space, grid, singles)
     fine = fine_landscape(base, space, screened)
     cand = top_local_maxima(fine, min(50, rec.budget - len(results)))

@@ -169,15 +169,17 @@ def candidate_summary(result: dict, space: SearchSpace, x_physical) -> dict:
     }
 
 
-def evaluate_params(base: Scenario, space: SearchSpace, X, bridges: dict | None = None, executor=None):
+def evaluate_params(base: Scenario, space: SearchSpace, X, bridges: dict | None = None, executor=None,
+                    backend: str = "cpu"):
     """Simulate the candidates ``X`` (n, d) in ONE :func:`simulate_batch`
-    call (or through ``executor``, :mod:`vbi_env.executors`); returns
-    ``(summaries, scenarios)``."""
+    call on ``backend`` (or through ``executor``, :mod:`vbi_env.executors`);
+    returns ``(summaries, scenarios)``."""
     X = np.atleast_2d(np.asarray(X, float))
     scenarios = [params_to_scenario(base, x, space) for x in X]
     if executor is not None:
         rows = executor.map(scenarios)
     else:
         rows = [r.to_dict() for r in simulate_batch(
-            scenarios, record_history=False, bridges=shared_bridges() if bridges is None else bridges)]
+            scenarios, record_history=False, bridges=shared_bridges() if bridges is None else bridges,
+            backend=backend)]
     return [candidate_summary(r, space, x) for r, x in zip(rows, X)], scenarios

@@ -32,7 +32,6 @@ with the CPU backend; a second test compiles the kernel to PTX.
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 from typing import NamedTuple
 
 import numba as nb
@@ -50,8 +49,8 @@ THREADS_PER_BLOCK = 64
 
 
 class CudaUnavailableError(ScenarioError):
-    """``backend="cuda"`` was asked for where it cannot run: numba-cuda is
-    not installed, or no CUDA device is visible."""
+    """``backend="cuda"`` was asked for where no CUDA device is visible
+    (without numba-cuda it is :class:`~vbi_env.extras.MissingExtraError`)."""
 
 
 class ThreadWork(NamedTuple):
@@ -209,11 +208,13 @@ def crossing_thread(i, n_steps, dt, observe_end, tail_bridge_only, record, S, K,
         _integrate_tail(y, t, steps_left, dt, S, mon, members, tail_todo, 1, observe_end, dyn, st)
 
 
-def _cuda():
-    """numba's CUDA module, or one clear error."""
-    if importlib.util.find_spec("numba_cuda") is None:
-        raise CudaUnavailableError('backend="cuda" needs the optional extra \'cuda\' (numba-cuda): '
-                                   'pip install "vbi_env[cuda]"')
+def require_cuda():
+    """numba's CUDA module, or one clear error: numba-cuda missing
+    (:class:`~vbi_env.extras.MissingExtraError`) or no device visible
+    (:class:`CudaUnavailableError`)."""
+    from ..extras import require
+
+    require("cuda", "numba_cuda", 'backend="cuda"')
     from numba import cuda
 
     if not cuda.is_available():
@@ -283,10 +284,12 @@ def advance_cuda(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left:
 
     Raises
     ------
+    MissingExtraError
+        numba-cuda is not installed (the extra ``cuda``).
     CudaUnavailableError
-        numba-cuda is not installed or no device is visible.
+        No CUDA device is visible.
     """
-    cuda = _cuda()
+    cuda = require_cuda()
     B = y.shape[0]
     if B == 0:
         return

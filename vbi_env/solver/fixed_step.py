@@ -535,11 +535,18 @@ def _lpt_owners(sorted_steps, workers):
 BACKENDS = ("cpu", "cuda")
 
 
-def check_backend(backend) -> str:
+def check_backend(backend, available: bool = False) -> str:
     """``backend`` if it names one of :data:`BACKENDS`, else a one-line
-    :class:`~vbi_env.errors.ScenarioError` (a ``ValueError``)."""
+    :class:`~vbi_env.errors.ScenarioError` (a ``ValueError``); with
+    ``available``, also check that it can run here (for ``"cuda"``:
+    numba-cuda installed and a device visible), so a long study fails before
+    its first batch rather than at it."""
     if not isinstance(backend, str) or backend not in BACKENDS:
         raise ScenarioError(f"backend = {backend!r}: expected one of {', '.join(map(repr, BACKENDS))}")
+    if available and backend == "cuda":
+        from .cuda import require_cuda
+
+        require_cuda()
     return backend
 
 
