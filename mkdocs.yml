@@ -74,6 +74,7 @@ nav:
       - Errors and exit codes: guide/errors.md
       - Built-in vehicles and bridges: guide/builtins.md
       - Packaged scenarios: guide/scenarios.md
+      - Large batches on a GPU: guide/gpu.md
   - Environments:
       - Crossing-v0: envs/crossing.md
       - ScenarioSearch-v0: envs/scenario-search.md
