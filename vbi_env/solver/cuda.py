@@ -4,8 +4,8 @@ Each thread integrates one batch member through all its steps inside one
 kernel launch: :func:`crossing_thread` is the whole per-member loop of the
 CPU path (:func:`~vbi_env.solver.fixed_step.rk4_step` with the Coulomb
 friction step, the running extremes of
-:func:`~vbi_env.solver.fixed_step._observe`, the bridge-only tail of
-:func:`~vbi_env.solver.fixed_step._integrate_tail`), calling the *same*
+:func:`~vbi_env.solver.fixed_step.observe_state`, the bridge-only tail of
+:func:`~vbi_env.solver.fixed_step.integrate_tail`), calling the *same*
 compiled physics functions as the CPU kernels on the member's own column of
 the work arrays.  There is no second copy of the physics to keep in step:
 numba compiles those functions for the GPU from the same source.
@@ -39,7 +39,7 @@ import numpy as np
 
 from ..coupling.kernels import StageWork, TimePart, make_stage_work, make_time_part, rhs, time_part
 from ..errors import ScenarioError
-from .fixed_step import (DIVERGENCE_LIMIT, History, Monitor, _integrate_tail, _left_for_good, _observe,
+from .fixed_step import (DIVERGENCE_LIMIT, History, Monitor, integrate_tail, left_for_good, observe_state,
                          rk4_step)
 
 #: Threads per CUDA block (a multiple of the warp's 32).  Each thread keeps a
@@ -172,14 +172,14 @@ def crossing_thread(i, n_steps, dt, observe_end, tail_bridge_only, record, S, K,
     tailing = False
     time_part(tl, members, S, K, tp0, s_v, v_v, lanes, True)
     while done < todo:
-        if tail_bridge_only and _left_for_good(b, 0, tl[0], S, K, tp0):
+        if tail_bridge_only and left_for_good(b, 0, tl[0], S, K, tp0):
             tailing = True
             break
         active[0] = True
         th[0] = tl[0] + 0.5 * dt
         t1[0] = tl[0] + dt
         rhs(yb, k1, S, tp0, sw, lanes, True)
-        _observe(tl, yb, members, active, S, K, tp0, force, dyn, st, mon, hist, record, lanes)
+        observe_state(tl, yb, members, active, S, K, tp0, force, dyn, st, mon, hist, record, lanes)
         time_part(th, members, S, K, tph, s_v, v_v, lanes, False)
         time_part(t1, members, S, K, tp1, s_v, v_v, lanes, True)
         rk4_step(yb, dt, S, tp0, tph, tp1, sw, k1, k2, k3, k4, ytmp, active, lanes)
@@ -197,7 +197,7 @@ def crossing_thread(i, n_steps, dt, observe_end, tail_bridge_only, record, S, K,
     if observe_end and healthy and not tailing:
         active[0] = True
         rhs(yb, k1, S, tp0, sw, lanes, True)
-        _observe(tl, yb, members, active, S, K, tp0, force, dyn, st, mon, hist, record, lanes)
+        observe_state(tl, yb, members, active, S, K, tp0, force, dyn, st, mon, hist, record, lanes)
     t[b] = tl[0]
     steps_left[b] -= done
     for k in range(n):
@@ -205,7 +205,7 @@ def crossing_thread(i, n_steps, dt, observe_end, tail_bridge_only, record, S, K,
     if tailing:
         tail_todo = wk.tail_todo[i:i + 1]
         tail_todo[0] = todo - done
-        _integrate_tail(y, t, steps_left, dt, S, mon, members, tail_todo, 1, observe_end, dyn, st)
+        integrate_tail(y, t, steps_left, dt, S, mon, members, tail_todo, 1, observe_end, dyn, st)
 
 
 def require_cuda():

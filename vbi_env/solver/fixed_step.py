@@ -200,7 +200,7 @@ def _effect_extremes(mon, b, tl, dyn, st, l):
 
 
 @step_kernel
-def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lanes):
+def observe_state(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lanes):
     """Outputs at one state of the block (``F`` evaluated at it): running
     extremes (and their times) and, if ``record``, a history row."""
     effect_values(yb, members, S, K, tp, F, dyn, st, lanes)
@@ -244,7 +244,7 @@ def _observe(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record, lane
 
 
 @nb.njit(cache=True, inline="always")
-def _left_for_good(b, l, tl, S, K, tp):
+def left_for_good(b, l, tl, S, K, tp):
     """Every wheel of member ``b`` (lane ``l`` of the time part ``tp`` at its
     time ``tl``) is past the deck's far end and stays there: each vehicle is in
     its last travel segment with a speed that cannot fall to zero."""
@@ -267,7 +267,7 @@ def _left_for_good(b, l, tl, S, K, tp):
 
 
 @step_kernel
-def _integrate_tail(y, t, steps_left, dt, S, mon, members, todo, n_members, observe_end, dyn, st):
+def integrate_tail(y, t, steps_left, dt, S, mon, members, todo, n_members, observe_end, dyn, st):
     """The last ``todo[i]`` steps of ``members[i]`` (i < ``n_members``), whose
     wheels have all left the deck for good: only the bridge's free vibration.
 
@@ -379,7 +379,7 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
 
     If ``tail_bridge_only``, a member whose wheels have all left the deck for
     good is handed back there and its remaining steps integrate the bridge
-    alone (:func:`_integrate_tail`, after the block; ``tail_members`` and
+    alone (:func:`integrate_tail`, after the block; ``tail_members`` and
     ``tail_todo``, one entry per queue member, hold them)."""
     n = y.shape[1]
     W = wk.k1.shape[1]
@@ -413,7 +413,7 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
             ending[l] = busy[l] and done[l] >= todo[l]
             n_final += 1 if ending[l] else 0
             tailing[l] = (tail_bridge_only and busy[l] and healthy[l] and not ending[l]
-                          and _left_for_good(ix(members[l]), l, tl[l], S, K, tp0))
+                          and left_for_good(ix(members[l]), l, tl[l], S, K, tp0))
             ending[l] = ending[l] or tailing[l]
             n_ending += 1 if ending[l] else 0
             n_busy += 1 if busy[l] else 0
@@ -422,7 +422,7 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
                 for l in range(W):
                     active[l] = ending[l] and healthy[l] and not tailing[l]
                 rhs(yb, k1, S, tp0, sw, lanes, True)
-                _observe(tl, yb, members, active, S, K, tp0, force, dyn, st, mon, hist, record,
+                observe_state(tl, yb, members, active, S, K, tp0, force, dyn, st, mon, hist, record,
                          lanes)
             for l in range(W):
                 if ending[l]:
@@ -446,7 +446,7 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
             th[l] = tl[l] + 0.5 * dt
             t1[l] = tl[l] + dt
         rhs(yb, k1, S, tp0, sw, lanes, True)
-        _observe(tl, yb, members, active, S, K, tp0, force, dyn, st, mon, hist, record, lanes)
+        observe_state(tl, yb, members, active, S, K, tp0, force, dyn, st, mon, hist, record, lanes)
         time_part(th, members, S, K, tph, s_v, v_v, lanes, False)
         time_part(t1, members, S, K, tp1, s_v, v_v, lanes, True)
         rk4_step(yb, dt, S, tp0, tph, tp1, sw, k1, k2, k3, k4, ytmp, active, lanes)
@@ -463,7 +463,7 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
                     healthy[l] = False
                     todo[l] = done[l]
         tp0, tp1 = tp1, tp0
-    _integrate_tail(y, t, steps_left, dt, S, mon, tail_members, tail_todo, n_tail, observe_end, dyn, st)
+    integrate_tail(y, t, steps_left, dt, S, mon, tail_members, tail_todo, n_tail, observe_end, dyn, st)
 
 
 @nb.njit(cache=True, error_model="numpy")
