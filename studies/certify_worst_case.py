@@ -43,24 +43,24 @@ OBJECTIVES = ("peak", "daf")
 TOLERANCE = 0.002
 
 
-def coupled(base, space, X, objective):
+def coupled(base, space, X, objective, backend="cpu"):
     """Objective of coupled runs of the rows of X (the base scenario's
-    objective set to ``objective``)."""
+    objective set to ``objective``) on ``backend``."""
     from vbi_env.scenario import with_overrides
 
     sc = with_overrides(base, {"search.objective": objective})
     sp = SearchSpace.from_scenario(sc)
-    infos, _ = evaluate_params(sc, sp, X)
+    infos, _ = evaluate_params(sc, sp, X, backend=backend)
     return np.array([i["objective"] for i in infos]), infos
 
 
-def certify_objective(base, space, screened, objective, n_candidates, n_refine, max_evals, log):
+def certify_objective(base, space, screened, objective, n_candidates, n_refine, max_evals, log, backend="cpu"):
     grid = screened.grid
     t0 = time.perf_counter()
     fine = fine_landscape(base, space, screened, objective)
     cand = top_local_maxima(fine, n_candidates)
     X = np.stack([grid_params(space, base, grid, tuple(i)) for i in cand])
-    f_cpl, infos = coupled(base, space, X, objective)
+    f_cpl, infos = coupled(base, space, X, objective, backend)
     f_scr = fine[tuple(cand.T)]
     candidates = [{"params": dict(zip(space.keys, map(float, x))), "screened": float(s), "coupled": float(c),
                    "rel_error": float((s - c) / c), "lift_off": i["lift_off"]}
@@ -71,7 +71,7 @@ def certify_objective(base, space, screened, objective, n_candidates, n_refine, 
     refinements = []
     evals = len(cand)
     for r in np.argsort(-f_cpl)[:n_refine]:
-        x, f, hist = pattern_refine(lambda Xr: coupled(base, space, Xr, objective)[0], X[r], f_cpl[r], space.low,
+        x, f, hist = pattern_refine(lambda Xr: coupled(base, space, Xr, objective, backend)[0], X[r], f_cpl[r], space.low,
                                     space.high, cells / 2, cells / 64, max_evals)
         evals += hist[-1]["evals"] if hist else 0
         refinements.append({"start": X[r].tolist(), "start_objective": float(f_cpl[r]), "best": x.tolist(),
@@ -86,7 +86,8 @@ def certify_objective(base, space, screened, objective, n_candidates, n_refine, 
     under = max(0.0, float(np.max((f_cpl - f_scr) / f_cpl)))
     coarse = screened.objectives[objective]
     unresolved = int(np.sum(coarse >= best["best_objective"] * (1.0 - under)))
-    margin = verify_margin(base, space, grid, coarse, best["best_objective"] * (1.0 - under), X, objective)
+    margin = verify_margin(base, space, grid, coarse, best["best_objective"] * (1.0 - under), X, objective,
+                           backend=backend)
     evals += margin["coupled"]
     log(f"{objective}: {unresolved} grid points within the worst underestimate ({100 * under:.2f} %), "
         f"{margin['coupled']} of them > 2 cells from a coupled candidate run coupled: best {margin['best']:.5f}")
@@ -97,7 +98,8 @@ def certify_objective(base, space, screened, objective, n_candidates, n_refine, 
             "coupled_crossings": int(evals), "wall_s": time.perf_counter() - t0}, candidates, refinements
 
 
-def verify_margin(base, space, grid, coarse, threshold, X_done, objective, cells_away: float = 2.0) -> dict:
+def verify_margin(base, space, grid, coarse, threshold, X_done, objective, cells_away: float = 2.0,
+                  backend: str = "cpu") -> dict:
     """Run coupled every grid point whose screened value reaches ``threshold``
     and that lies more than ``cells_away`` grid cells (Chebyshev) from every
     row of ``X_done`` (the coupled candidates); returns ``{coupled, best, params}``."""
@@ -108,7 +110,7 @@ def verify_margin(base, space, grid, coarse, threshold, X_done, objective, cells
         if len(pts) else np.zeros(0, bool)
     if not far.any():
         return {"coupled": 0, "best": float("-inf"), "params": None}
-    f, _ = coupled(base, space, pts[far], objective)
+    f, _ = coupled(base, space, pts[far], objective, backend)
     return {"coupled": int(far.sum()), "best": float(f.max()), "params": pts[far][int(np.argmax(f))].tolist()}
 
 
@@ -156,6 +158,8 @@ def main(argv=None):
     p.add_argument("--refine", type=int, default=3, help="coupled candidates refined")
     p.add_argument("--max-evals", type=int, default=120, help="coupled runs per refinement")
     p.add_argument("--out", default="logs/certify")
+    p.add_argument("--backend", choices=("cpu", "cuda"), default="cpu",
+                   help="where the single-vehicle runs and the coupled candidates integrate")
     p.add_argument("--docs", default=str(FIGURES), help="folder of the figures and of the summary JSON")
     p.add_argument("--figure-prefix", default="landscape_",
                    help="figures are <docs>/<prefix><objective>.png (e.g. landscape_plate_ for the plate)")
@@ -175,7 +179,7 @@ def main(argv=None):
     space = SearchSpace.from_scenario(base)
     jitter = float(np.random.default_rng(a.seed).random()) if a.seed else 0.0
     grid = screen_grid(base, space, a.levels, a.offsets, jitter)
-    singles, results = single_histories(base, grid)
+    singles, results = single_histories(base, grid, backend=a.backend)
     log(f"{len(results)} single-vehicle runs (lift-off in {sum(r.lift_off for r in results)})")
     screened = screen_all(base, space, grid, singles, objectives=OBJECTIVES)
     log(f"screened {np.prod(grid.shape):,} combinations in {screened.wall_s:.1f} s")
@@ -185,7 +189,8 @@ def main(argv=None):
                "combinations": int(np.prod(grid.shape)), "single_runs": len(results),
                "screen_wall_s": screened.wall_s, "results": {}}
     for obj in OBJECTIVES:
-        res, cands, refs = certify_objective(base, space, screened, obj, a.candidates, a.refine, a.max_evals, log)
+        res, cands, refs = certify_objective(base, space, screened, obj, a.candidates, a.refine, a.max_evals, log,
+                                             a.backend)
         summary["results"][obj] = res
         (out / f"candidates_{obj}.json").write_text(json.dumps(cands, indent=1))
         (out / f"refinement_{obj}.json").write_text(json.dumps(refs, indent=1))
