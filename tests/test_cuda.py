@@ -214,3 +214,27 @@ def test_backend_cuda_refuses_worker_processes():
 
     with pytest.raises(ScenarioError, match="runs its batches in this process"):
         make_executor("process", 2, backend="cuda")
+
+
+def test_a_batch_larger_than_the_device_memory_is_refused():
+    from types import SimpleNamespace
+
+    info = SimpleNamespace(free=2**30, total=2**31)
+    fake_cuda = SimpleNamespace(current_context=lambda: SimpleNamespace(get_memory_info=lambda: info))
+    vc._check_device_memory(fake_cuda, 2**29, 100)
+    with pytest.raises(ScenarioError, match=r"a batch of 100 crossings needs 1\.5 GiB of device memory, 1\.0 GiB are "
+                                            r"free; simulate it in smaller batches"):
+        vc._check_device_memory(fake_cuda, 3 * 2**29, 100)
+
+
+def test_work_arrays_give_every_thread_its_own_column():
+    """Each field of the per-thread views is a distinct, non-overlapping slice."""
+    system = _system("beam_rough_smooth_law")
+    work = vc.thread_work(system.tables, system.n_state, len(system.effects), 5)
+    for make, full in ((vc._time_part_column, work.tp0), (vc._stage_work_column, work.sw)):
+        a, b = make(full, 1), make(full, 2)
+        assert a._fields == full._fields
+        for name in full._fields:
+            va, vb = getattr(a, name), getattr(b, name)
+            assert va.size * 5 == getattr(full, name).size, name
+            assert not np.shares_memory(va, vb), name

@@ -259,21 +259,43 @@ def _device_copy(tree, cuda, stream):
     if _simulated():
         return tree
     if isinstance(tree, np.ndarray):
-        return cuda.to_device(tree, stream=stream)
+        return cuda.to_device(np.ascontiguousarray(tree), stream=stream)
     if isinstance(tree, tuple):
         return type(tree)(*(_device_copy(v, cuda, stream) for v in tree))
     return tree
 
 
-def _host_copy(device_tree, host_tree, stream):
+def _host_copy(device_tree, host_tree, stream) -> None:
     """Copy the arrays of ``device_tree`` back into ``host_tree``'s in place."""
     if device_tree is host_tree:
         return
     if isinstance(host_tree, np.ndarray):
-        device_tree.copy_to_host(host_tree, stream=stream)
+        if host_tree.flags.c_contiguous:
+            device_tree.copy_to_host(host_tree, stream=stream)
+        else:
+            host_tree[...] = device_tree.copy_to_host(stream=stream)
     elif isinstance(host_tree, tuple):
         for d, h in zip(device_tree, host_tree):
             _host_copy(d, h, stream)
+
+
+def tree_bytes(tree) -> int:
+    """Bytes of the arrays in ``tree`` (arrays and named tuples of them)."""
+    if isinstance(tree, np.ndarray):
+        return int(tree.nbytes)
+    if isinstance(tree, tuple):
+        return sum(tree_bytes(v) for v in tree)
+    return 0
+
+
+def _check_device_memory(cuda, needed_bytes: int, batch: int) -> None:
+    if _simulated():
+        return
+    free_bytes = int(cuda.current_context().get_memory_info().free)
+    if needed_bytes > 0.9 * free_bytes:
+        raise ScenarioError(f"backend=\"cuda\": a batch of {batch} crossings needs {needed_bytes / 2**30:.1f} GiB of "
+                            f"device memory, {free_bytes / 2**30:.1f} GiB are free; simulate it in smaller batches "
+                            "(--chunk), or with fewer distinct roads per batch (each road row is sampled per member)")
 
 
 def advance_cuda(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.ndarray, monitor: Monitor,
@@ -303,6 +325,7 @@ def advance_cuda(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left:
     run = Run(y, t, steps_left, order)
     work = thread_work(S, y.shape[1], len(system.effects), B)
     mon, hist = monitor.arrays(), history.arrays()
+    _check_device_memory(cuda, sum(tree_bytes(x) for x in (S, system.kin, run, work, mon, hist)), B)
     stream = None if _simulated() else cuda.stream()
     d_S, d_K, d_run, d_work, d_mon, d_hist = (_device_copy(x, cuda, stream)
                                               for x in (S, system.kin, run, work, mon, hist))
