@@ -8,10 +8,8 @@ from dataclasses import fields
 
 import numpy as np
 
-from vbi_env import load_scenario, with_overrides
-from vbi_env.simulation import assemble, shared_bridge
-from vbi_env.solver.fixed_step import History, Monitor, advance
-from tests.test_cuda import CASES
+from tests.test_cuda import CASES, case_system, run_to_end
+from vbi_env.solver.fixed_step import History, Monitor
 
 
 def rel_diff(a, b) -> float:
@@ -23,25 +21,12 @@ def rel_diff(a, b) -> float:
     return float(np.max(np.where(same, 0.0, np.abs(a - b) / np.where(scale > 0, scale, 1.0))))
 
 
-def run(system, backend, record):
-    B = system.batch_size
-    y, t, left = system.initial_state(), system.t0_s.copy(), system.n_steps.copy()
-    mon = Monitor.empty(B, len(system.effects), system.n_wheels)
-    hist = History.empty(B, int(left.max()) + 1, system.n_state, system.n_wheels, len(system.effects)) if record else None
-    advance(system, y, t, int(left.max()), left, mon, hist, observe_end=True, tail_bridge_only=not record,
-            backend=backend)
-    return y, t, left, mon, hist
-
-
 def main(names):
     out = {}
     for name in names:
-        base, overrides = CASES[name]
-        sc = load_scenario(base)
-        members = [with_overrides(sc, ov) for ov in overrides]
-        system = assemble(members, bridge=shared_bridge(members[0]))
+        system = case_system(name)
         for record in (False, True):
-            cpu, gpu = run(system, "cpu", record), run(system, "cuda", record)
+            cpu, gpu = run_to_end(system, record), run_to_end(system, record, "cuda")
             worst = {"state": rel_diff(cpu[0], gpu[0]), "time": rel_diff(cpu[1], gpu[1]),
                      "steps_left": rel_diff(cpu[2], gpu[2])}
             for f in fields(Monitor):

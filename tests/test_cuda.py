@@ -42,19 +42,21 @@ CASES = {
 }
 
 
-def _system(name):
+def case_system(name):
     base, overrides = CASES[name]
     sc = load_scenario(base)
     members = [with_overrides(sc, ov) for ov in overrides]
     return assemble(members, bridge=shared_bridge(members[0]))
 
 
-def _run_cpu(system, record):
+def run_to_end(system, record, backend="cpu"):
+    """``(y, t, steps_left, Monitor, History | None)`` of the whole batch on ``backend``."""
     B = system.batch_size
     y, t, left = system.initial_state(), system.t0_s.copy(), system.n_steps.copy()
     mon = Monitor.empty(B, len(system.effects), system.n_wheels)
     hist = History.empty(B, int(left.max()) + 1, system.n_state, system.n_wheels, len(system.effects)) if record else None
-    advance(system, y, t, int(left.max()), left, mon, hist, observe_end=True, tail_bridge_only=not record)
+    advance(system, y, t, int(left.max()), left, mon, hist, observe_end=True, tail_bridge_only=not record,
+            backend=backend)
     return y, t, left, mon, hist
 
 
@@ -76,8 +78,8 @@ def _run_threads_on_host(system, record):
 @pytest.mark.parametrize("record", [False, True], ids=["extremes", "history"])
 @pytest.mark.parametrize("name", list(CASES))
 def test_thread_loop_equals_the_cpu_kernels(name, record):
-    system = _system(name)
-    cpu, gpu = _run_cpu(system, record), _run_threads_on_host(system, record)
+    system = case_system(name)
+    cpu, gpu = run_to_end(system, record), _run_threads_on_host(system, record)
     assert system.batch_size >= 2
     np.testing.assert_array_equal(cpu[0], gpu[0])
     np.testing.assert_array_equal(cpu[1], gpu[1])
@@ -145,7 +147,7 @@ def test_kernel_compiles_to_ptx_without_fused_multiply_adds():
         pytest.skip(f"NVVM not installed ({type(exc).__name__})")
     from vbi_env.solver.cuda_kernel import crossing_kernel
 
-    system = _system("plate_rough_coulomb")
+    system = case_system("plate_rough_coulomb")
     B = system.batch_size
     y, t, left = system.initial_state(), system.t0_s.copy(), system.n_steps.copy()
     mon = Monitor.empty(B, len(system.effects), system.n_wheels)
@@ -229,7 +231,7 @@ def test_a_batch_larger_than_the_device_memory_is_refused():
 
 def test_work_arrays_give_every_thread_its_own_column():
     """Each field of the per-thread views is a distinct, non-overlapping slice."""
-    system = _system("beam_rough_smooth_law")
+    system = case_system("beam_rough_smooth_law")
     work = vc.thread_work(system.tables, system.n_state, len(system.effects), 5)
     for make, full in ((vc._time_part_column, work.tp0), (vc._stage_work_column, work.sw)):
         a, b = make(full, 1), make(full, 2)
