@@ -185,6 +185,19 @@ FRICTION_LAWS = {"none": FRICTION_NONE, "smooth": FRICTION_SMOOTH, "coulomb": FR
 #: element stuck is 0.50); sliding elements settle at their level at once.
 COULOMB_TOLERANCE = 1e-9
 COULOMB_MAX_SWEEPS = 60
+#: Over-relaxation of the sweeps (projected SOR), switched on from the first
+#: sweep whose largest move exceeds :data:`COULOMB_SLOW_RATIO` of the
+#: previous sweep's.  With most elements sliding, plain Gauss-Seidel settles
+#: in a few sweeps, where a fixed factor would slow it (its rate is then
+#: ``omega - 1``); with every element stuck, Gauss-Seidel's spectral radius
+#: 0.50 puts the best factor at ``2 / (1 + sqrt(1 - 0.50)) = 1.17``.  1.2
+#: measured on the two trucks' ``W`` with every element stuck: 17 sweeps
+#: instead of 28 (a fixed 1.3 takes 20, 1.5 more than Gauss-Seidel); per step
+#: 8.3 instead of 13.7 on the two-truck beam (smooth road, mostly stuck) and
+#: 6.9 instead of 7.1 on the plate bench (rough road), every effect's maximum
+#: the same to 3e-11.  Any factor in (0, 2) converges to the same unique solution.
+COULOMB_RELAXATION = 1.2
+COULOMB_SLOW_RATIO = 0.3
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
@@ -221,7 +234,8 @@ def coulomb_lane(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp):
 
     These are the optimality conditions of the strictly convex problem
     ``min dt f.W f / 2 - f.free_rate`` on the box ``[-F_comp, F_pull]``, so
-    the solution exists and is unique; projected Gauss-Seidel on ``W`` finds
+    the solution exists and is unique; projected Gauss-Seidel on ``W``
+    (:func:`coulomb_sweeps`, over-relaxed where it converges slowly) finds
     it (exact after one update for a single element:
     ``f = clip(free_rate / (dt W_ee), -F_comp, F_pull)``).  Every element then
     dissipates: ``f_e v_e >= 0``.  ``w_lo, w_hi`` (ns,) bound the non-zero
@@ -237,6 +251,22 @@ def coulomb_lane(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp):
         f[e] = _clip(free_rate[e] * inv_dt * inv_w_diag[e], -f_comp[e], f_pull[e])
     if ns < 2:
         return 1
+    return coulomb_sweeps(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp, COULOMB_RELAXATION)
+
+
+@step_kernel
+def coulomb_sweeps(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp, omega):
+    """Projected Gauss-Seidel sweeps of the problem of :func:`coulomb_lane`
+    from the forces ``f`` (inside their box), in place: over-relaxed by
+    ``omega`` from the first sweep that moved more than
+    :data:`COULOMB_SLOW_RATIO` of the one before, until no force moves by more
+    than :data:`COULOMB_TOLERANCE` of its level (at most
+    :data:`COULOMB_MAX_SWEEPS` sweeps); returns the sweeps taken plus one.
+    ``omega = 1`` is plain projected Gauss-Seidel."""
+    ns = f.shape[0]
+    inv_dt = 1.0 / dt
+    relax = 1.0
+    last = np.inf
     for sweep in range(COULOMB_MAX_SWEEPS):
         moved = 0.0
         for e in range(ns):
@@ -246,11 +276,14 @@ def coulomb_lane(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp):
             s = 0.0
             for j in range(w_lo[e], w_hi[e]):
                 s += w[e, j] * f[j]
-            fe = _clip(f[e] + (free_rate[e] * inv_dt - s) * inv_w_diag[e], -f_comp[e], f_pull[e])
+            fe = _clip(f[e] + relax * ((free_rate[e] * inv_dt - s) * inv_w_diag[e]), -f_comp[e], f_pull[e])
             moved = max(moved, abs(fe - f[e]) / level)
             f[e] = fe
         if moved <= COULOMB_TOLERANCE:
             return sweep + 2
+        if moved > COULOMB_SLOW_RATIO * last:
+            relax = omega
+        last = moved
     return COULOMB_MAX_SWEEPS + 1
 
 
