@@ -11,7 +11,10 @@ element model of the whole deck with many elements per span:
   Hermite interpolation.  The eigenpairs are kept in the disk cache
   ``$VBI_CACHE_DIR/beam/<sha256 of spans, EI, mass, elements_per_span>.npz``
   (:mod:`vbi_env.cache`); damping, width and the correction flag are not part
-  of the key, and more modes than cached are re-solved.
+  of the key, and more modes than cached are re-solved.  The flexibility
+  matrix and the sampled residual modes of the crossings
+  (:func:`vbi_env.coupling.system.residual_modes`) are kept there too, so a
+  beam read from the cache needs no scipy.
 * Static influence functions are exact: for Hermite elements and consistent
   nodal loads the nodal displacements and the support reactions of an
   Euler-Bernoulli beam are exact for any load position.  Bending moment and
@@ -56,7 +59,6 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-import scipy.linalg
 
 from ..cache import cache_file, read_arrays, write_arrays
 from .. import schema
@@ -175,6 +177,8 @@ def stiffness_factorisation(Kff: np.ndarray) -> np.ndarray:
     """Banded Cholesky factor of the free-DOF stiffness; a ScenarioError when
     it is not positive definite in floating point (a damage factor or a
     bearing stiffness so small against ``EI`` that the deck is a mechanism)."""
+    import scipy.linalg         # here: 0.2-0.3 s to import, which a beam read from the disk cache never pays
+
     try:
         return scipy.linalg.cholesky_banded(upper_band(Kff, BANDWIDTH))
     except np.linalg.LinAlgError:
@@ -280,7 +284,12 @@ class BeamBridge(ModalBridge):
         self._add_support_springs()
         f = self._mesh.free_dofs
         self._Kff = self._K[np.ix_(f, f)]
-        self._Kff_cholesky = stiffness_factorisation(self._Kff)
+        self._use_cache = use_cache
+        cached = read_arrays(self._compliance_path()) if use_cache else None
+        if cached is not None and "compliance" in cached:
+            self.__dict__["_compliance"] = cached["compliance"]     # factorised (so not singular) when it was written
+        else:
+            self._Kff_cholesky = stiffness_factorisation(self._Kff)
         self.omega, self._modes_full = self._modes(c.n_modes, use_cache)      # (N,), (2 n_nodes, N)
         self.modal_mass = np.einsum("in,in->n", self._modes_full, self._M @ self._modes_full)
         self.damping_ratio = modal_damping(c.damping_ratio, c.rayleigh, self.omega)
@@ -309,6 +318,21 @@ class BeamBridge(ModalBridge):
         if not np.all(np.isinf(self.support_k_v)) or np.any(self.support_k_r != 0.0):
             payload["supports"] = [[repr(float(v)), repr(float(r))] for v, r in zip(self.support_k_v, self.support_k_r)]
         return payload
+
+    def residual_cache_payload(self) -> dict | None:
+        """The disk-cache key of the beam's sampled residual modes
+        (:func:`vbi_env.coupling.system.residual_modes`): the stiffness and the
+        modes they subtract, bit for bit; None without the disk cache."""
+        if not self._use_cache:
+            return None
+        import hashlib
+
+        digest = hashlib.sha256()
+        for arr in (self.omega, self._modes_full, self.modal_mass):
+            a = np.ascontiguousarray(arr, dtype=float)
+            digest.update(str(a.shape).encode() + a.tobytes())
+        return {**self.cache_payload(), "content": "residual_modes", "modes_sha256": digest.hexdigest(),
+                "quasi_static_correction": bool(self.quasi_static_correction)}
 
     def _modes(self, n_modes: int, use_cache: bool):
         """``(omega, full-DOF shapes)`` of the lowest ``n_modes``, from the disk
@@ -366,16 +390,26 @@ class BeamBridge(ModalBridge):
         return self._interpolate(x, self._modes_full, derivative=True).reshape(x.shape + (self.n_modes,))
 
     # ----------------------------------------------------------------- statics
+    def _compliance_path(self):
+        """The disk-cache file of :attr:`_compliance` (it depends on the stiffness only)."""
+        return cache_file(CACHE_KIND, {**self.cache_payload(), "content": "compliance"})
+
     @functools.cached_property
     def _compliance(self) -> np.ndarray:
         """Full-DOF flexibility matrix (2 n_nodes square, m/N): ``K_ff^-1`` from
         the banded Cholesky factor on the free DOFs, zero on the supported ones.
         A few hundred DOFs: formed once (about 1 ms), it turns every static
-        solve into a gather of four columns per load point."""
+        solve into a gather of four columns per load point.  Kept in the disk
+        cache beside the modes (read back bit for bit), so a beam read from
+        the cache never imports scipy (0.2-0.3 s)."""
+        import scipy.linalg
+
         f = self._mesh.free_dofs
         n = 2 * self._mesh.nodes_m.size
         C = np.zeros((n, n))
         C[np.ix_(f, f)] = scipy.linalg.cho_solve_banded((self._Kff_cholesky, False), np.eye(f.size))
+        if self._use_cache:
+            write_arrays(self._compliance_path(), {"compliance": C})
         return C
 
     def _unit_load_displacements(self, x_m) -> np.ndarray:

@@ -13,7 +13,6 @@ more accurate for the low modes than a dense solve, whose absolute error
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 __all__ = ["lowest_modes", "scale_to_unit_peak"]
 
@@ -41,7 +40,8 @@ def lowest_modes(K, M, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
     ``scipy.linalg.eigh``.  The Lanczos start vector is fixed, so results are
     reproducible.
     """
-    # imported here: 20-40 ms, which a bridge read from the disk cache never pays
+    # imported here: scipy costs 0.2-0.3 s, which a bridge read from the disk cache never pays
+    import scipy.linalg
     import scipy.sparse as sp
     import scipy.sparse.linalg as sla
 

@@ -16,7 +16,6 @@ from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
-import scipy.linalg
 
 from ..bridge.base import Effect, ModalBridge
 from ..errors import ScenarioError
@@ -251,7 +250,12 @@ def combine_vehicles(vehicles: list[VehicleModel]):
             rows.append(full)
         return np.vstack(rows) if rows else np.zeros((0, total))
 
-    M = scipy.linalg.block_diag(*[v.mass_matrix for v in vehicles]) if total else np.zeros((0, 0))
+    if total:           # block diagonal (as scipy.linalg.block_diag, without importing scipy)
+        M = np.zeros((total, total), np.result_type(*[v.mass_matrix for v in vehicles]))
+        for v, m in enumerate(vehicles):
+            M[offs[v]:offs[v + 1], offs[v]:offs[v + 1]] = m.mass_matrix
+    else:
+        M = np.zeros((0, 0))
     Bs = place([v.spring_B for v in vehicles])
     Bw = place([v.wheel_B for v in vehicles])
     cat = lambda name: np.concatenate([np.asarray(getattr(v, name), float) for v in vehicles])  # noqa: E731
@@ -402,7 +406,9 @@ class ResidualModes:
 
 def residual_modes(bridge: ModalBridge, lines_y: np.ndarray, n_points: int, cache: dict) -> ResidualModes:
     """:class:`ResidualModes` of ``bridge`` on the wheel lines ``lines_y`` (m),
-    sampled at ``n_points`` along the deck (pairs of lines cached on the bridge)."""
+    sampled at ``n_points`` along the deck (pairs of lines cached on the bridge;
+    on disk too for a bridge with a ``residual_cache_payload``, the beam, so a
+    warm process does not import scipy for the eigensolve)."""
     xr = np.linspace(0.0, bridge.length_m, n_points)
     n_lines = len(lines_y)
     if not bridge.quasi_static_correction:
@@ -419,6 +425,8 @@ def residual_modes(bridge: ModalBridge, lines_y: np.ndarray, n_points: int, cach
                 big[a * n_points:(a + 1) * n_points, b * n_points:(b + 1) * n_points] = blk
                 big[b * n_points:(b + 1) * n_points, a * n_points:(a + 1) * n_points] = blk.T
         big = 0.5 * (big + big.T)
+        import scipy.linalg             # here: 0.2-0.3 s to import
+
         lam, vec = scipy.linalg.eigh(big)
         order = np.argsort(-np.abs(lam))
         lam, vec = lam[order], vec[:, order]
@@ -427,7 +435,22 @@ def residual_modes(bridge: ModalBridge, lines_y: np.ndarray, n_points: int, cach
         shapes = (vec * np.sqrt(np.abs(lam))).reshape(n_lines, n_points, lam.size)
         return ResidualModes(np.ascontiguousarray(shapes), np.sign(lam), lam, float(np.abs(big).max()))
 
-    return cached(cache, ("residual_modes", tuple(float(y) for y in lines_y), n_points), compute)
+    def compute_or_read():
+        payload = getattr(bridge, "residual_cache_payload", lambda: None)()
+        if payload is None:
+            return compute()
+        from ..cache import cache_file, read_arrays, write_arrays
+
+        path = cache_file("residual", {**payload, "lines_y": [float(y) for y in lines_y], "n_points": int(n_points)})
+        arrays = read_arrays(path)
+        if arrays is not None and {"shapes", "signs", "eigenvalues", "max_abs"} <= set(arrays):
+            return ResidualModes(arrays["shapes"], arrays["signs"], arrays["eigenvalues"], float(arrays["max_abs"]))
+        modes = compute()
+        write_arrays(path, {"shapes": modes.shapes, "signs": modes.signs, "eigenvalues": modes.eigenvalues,
+                            "max_abs": np.float64(modes.max_abs)})
+        return modes
+
+    return cached(cache, ("residual_modes", tuple(float(y) for y in lines_y), n_points), compute_or_read)
 
 
 def _check_options(bridge, vehicles, dt_s, contact, friction, friction_velocity_mps) -> float:
