@@ -14,7 +14,8 @@ counts ``num_envs`` member steps.
 
 ``--overhead`` prices the envs' bookkeeping: each round runs whole episodes
 with zero actions (constant speeds, the scenario's entry times: the open-loop
-crossing) and the same crossings open loop, alternating which goes first:
+crossing) and the same crossings open loop, alternating which goes first,
+each for at least ``--min-sample-seconds`` (whole episodes, repeated):
 
 * the vector env (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``,
   ``--members`` members) against :func:`vbi_env.simulate_batch` of the same
@@ -27,7 +28,7 @@ open loop counts the intervals of its episode (its solver steps over the
 steps per interval).  Usage::
 
     python benchmarks/bench_closed_loop.py [--scenario S] [--members 32] [--seconds 10] [--rounds 5]
-    python benchmarks/bench_closed_loop.py --overhead [--members 32] [--rounds 5] [--json]
+    python benchmarks/bench_closed_loop.py --overhead [--members 32] [--rounds 5] [--min-sample-seconds 0.5] [--json]
 """
 from __future__ import annotations
 
@@ -74,16 +75,25 @@ class OverheadBench:
     single_ratio_per_round: tuple
 
 
-def _episode_rate(run) -> float:
-    """Member steps per wall second of ``run()`` (returning the member steps it made)."""
+def _episode_rate(run, min_seconds: float = 0.0) -> float:
+    """Member steps per wall second of ``run()`` (returning the member steps it
+    made), repeated until ``min_seconds`` have passed: a lone crossing takes a
+    tenth of a second, about a scheduler time slice of the other processes on
+    a shared machine, so a single one is a noisy sample."""
     start = time.perf_counter()
-    n = run()
-    return n / (time.perf_counter() - start)
+    n = 0
+    while True:
+        n += run()
+        elapsed = time.perf_counter() - start
+        if elapsed >= min_seconds:
+            return n / elapsed
 
 
-def overhead(scenario: str, members: int = 32, control_interval: float = 0.1, rounds: int = 5) -> OverheadBench:
+def overhead(scenario: str, members: int = 32, control_interval: float = 0.1, rounds: int = 5,
+             min_sample_s: float = 0.5) -> OverheadBench:
     """Zero-action episodes of both envs against the same crossings simulated
-    open loop, in ``rounds`` alternating rounds of one episode each."""
+    open loop, in ``rounds`` alternating rounds; each rate of a round repeats
+    whole episodes (crossings) for at least ``min_sample_s``."""
     import gymnasium as gym
 
     import vbi_env
@@ -127,7 +137,7 @@ def overhead(scenario: str, members: int = 32, control_interval: float = 0.1, ro
     for r in range(rounds):                           # alternate which goes first
         for pair in pairs:
             for name, run in (pair if r % 2 == 0 else pair[::-1]):
-                rates[name][r] = _episode_rate(run)
+                rates[name][r] = _episode_rate(run, min_sample_s)
     vr, sr = rates["vector"] / rates["batch"], rates["single"] / rates["lone"]
     med = {k: float(np.median(v)) for k, v in rates.items()}
     return OverheadBench(str(scenario), members, single.unwrapped.control_interval, steps, med["vector"], med["batch"],
@@ -186,6 +196,8 @@ def main(argv=None):
     p.add_argument("--seconds", type=float, default=10.0)
     p.add_argument("--control-interval", type=float, default=0.1)
     p.add_argument("--rounds", type=int, default=5, help="alternating rounds the --seconds are split into")
+    p.add_argument("--min-sample-seconds", type=float, default=0.5,
+                   help="with --overhead: each rate repeats whole episodes for at least this long (default 0.5)")
     p.add_argument("--overhead", action="store_true",
                    help="each env against the open-loop simulation it runs (one episode per round)")
     p.add_argument("--json", action="store_true", help="print only the JSON result")
@@ -193,7 +205,7 @@ def main(argv=None):
     if a.rounds < 1 or a.seconds <= 0 or a.members < 1:
         p.error("--rounds and --members must be >= 1, --seconds > 0")
     if a.overhead:
-        o = overhead(a.scenario, a.members, a.control_interval, a.rounds)
+        o = overhead(a.scenario, a.members, a.control_interval, a.rounds, a.min_sample_seconds)
         if not a.json:
             print(f"vector env   : {o.vector_steps_per_s:8.0f} member steps/s, simulate_batch {o.batch_steps_per_s:8.0f}"
                   f" ({o.members} members): {o.vector_ratio:.3f}x median, per round "

@@ -248,6 +248,7 @@ class CrossingEpisodes:
         self.initial_speeds_mps = np.zeros((B, nv))
         self.monitor = Monitor.empty(B, self.E, self.system.n_wheels)
         self.constants = self._constants()
+        self._calls = _IntervalCalls(self)
 
     def _constants(self):
         from .bookkeeping import IntervalConstants
@@ -333,15 +334,14 @@ class CrossingEpisodes:
         member, and :func:`~vbi_env.envs.bookkeeping.finish_interval` does the
         rest.  Members that are done keep their state (their rows are not
         meaningful)."""
-        from ..solver.fixed_step import advance
-        from .bookkeeping import finish_interval, start_interval
-
         actions = np.ascontiguousarray(actions, float).reshape(self.B, self.n_actions)
+        if not (actions.flags.writeable and actions.flags.aligned):     # the one array type the compiled calls take
+            actions = actions.copy()
         self._first_step_entries(actions)
-        M, kin, mon = self.members, self.system.kin, self.monitor
-        start_interval(actions, kin, M, self.constants)
-        advance(self.system, self.y, M.t_s, self.steps_per_action, M.steps_left, mon, None, observe_end=True)
-        finish_interval(self.y, mon.arrays(), kin, M, self.constants)
+        M, calls = self.members, self._calls
+        calls.start(actions)
+        calls.advance(self.steps_per_action)
+        calls.finish()
         info = {"objective": M.objective.copy(), "daf": M.daf.copy(), "peak": M.peak.copy(),
                 "daf_per_effect": M.daf_per_effect.copy(), "speed_kmh": M.v_mps * 3.6,
                 "acceleration_mps2": M.last_acc_mps2.copy(), "time_s": M.t_s.copy(),
@@ -353,9 +353,7 @@ class CrossingEpisodes:
     def observe(self) -> np.ndarray:
         """Observations of every member (B, n_obs) at their times, clipped to the bounds
         (:func:`~vbi_env.envs.bookkeeping.observe`)."""
-        from .bookkeeping import observe
-
-        observe(self.y, self.monitor.arrays(), self.system.kin, self.members, self.constants)
+        self._calls.observe()
         return self.members.obs.copy()
 
     # ------------------------------------------------------------ replay
@@ -383,6 +381,94 @@ class CrossingEpisodes:
     def episode_scenario(self, b: int) -> Scenario:
         """Member ``b``'s episode as a scenario (:meth:`episode_overrides`)."""
         return with_overrides(self.scenario, self.episode_overrides(b))
+
+
+class _FixedTypes:
+    """A compiled (numba) function called on arguments whose numba types never
+    change: its first call goes through numba's dispatcher (which loads or
+    compiles the overload), later calls go straight to that overload's entry
+    point.  The dispatcher resolves the type of every argument on every call,
+    and the episode's named tuples hold some 80 arrays: 10-20 us a call, three
+    calls a control interval, against 100 solver steps of a lone member in
+    about 1.4 ms.  The same machine code runs either way."""
+
+    __slots__ = ("dispatcher", "entry")
+
+    def __init__(self, dispatcher):
+        self.dispatcher = dispatcher
+        self.entry = None
+
+    def __call__(self, *args):
+        if self.entry is not None:
+            return self.entry(*args)
+        out = self.dispatcher(*args)
+        sig = tuple(self.dispatcher.typeof_pyval(a) for a in args)
+        overload = self.dispatcher.overloads.get(sig)
+        self.entry = overload.entry_point if overload is not None else self.dispatcher
+        return out
+
+
+class _IntervalCalls:
+    """The three compiled calls of a control interval on the episodes' own
+    arrays (the same objects for the episodes' life, so their types are
+    fixed): :func:`~vbi_env.envs.bookkeeping.start_interval`, the
+    integration (:func:`~vbi_env.solver.fixed_step.advance` of every member
+    by up to ``steps`` steps with ``observe_end``, no history) and
+    :func:`~vbi_env.envs.bookkeeping.finish_interval`, plus
+    :func:`~vbi_env.envs.bookkeeping.observe`."""
+
+    def __init__(self, episodes: "CrossingEpisodes"):
+        from ..coupling.kernels import lanes_of
+        from ..solver.fixed_step import History, _advance, _advance_queue
+        from .bookkeeping import finish_interval, observe, start_interval
+
+        system, y, M, mon = episodes.system, episodes.y, episodes.members, episodes.monitor
+        B = y.shape[0]
+        history = History.empty(B, 0, y.shape[1], system.n_wheels, len(system.effects))
+        S = system.tables
+        self._lanes_of = lanes_of
+        self._start, self._finish, self._observe = (_FixedTypes(start_interval), _FixedTypes(finish_interval),
+                                                    _FixedTypes(observe))
+        self._queue_kernel, self._parallel_kernel = _FixedTypes(_advance_queue), _FixedTypes(_advance)
+        self.steps_left = M.steps_left
+        self._head = (y, M.t_s)
+        # as advance(system, y, t, n, steps_left, monitor, None, observe_end=True) passes them
+        self._fixed = (M.steps_left, float(system.dt_s), S.vehicle, S.bridge, S.effect, S.options, system.kin,
+                       mon.arrays(), history.arrays(), False, True)
+        self._book = (system.kin, M, episodes.constants)
+        self._mon = mon.arrays()
+        self._y = y
+        self._lanes: dict = {}
+
+    def start(self, actions) -> None:
+        self._start(actions, *self._book)
+
+    def finish(self) -> None:
+        self._finish(self._y, self._mon, *self._book)
+
+    def observe(self) -> None:
+        self._observe(self._y, self._mon, *self._book)
+
+    def advance(self, n_steps: int) -> None:
+        """``advance(system, y, t, n_steps, steps_left, monitor, None, observe_end=True)``."""
+        import numba as nb
+
+        from ..solver.fixed_step import block_width, worker_queues
+
+        steps_left = self.steps_left
+        B = steps_left.shape[0]
+        threads = 1 if B == 1 else nb.get_num_threads()
+        width = block_width(B, threads)
+        n_queues = min(threads, -(-B // width))
+        queue, queue_start = worker_queues(np.minimum(steps_left, int(n_steps)), n_queues)
+        lanes = self._lanes.get(width)
+        if lanes is None:
+            lanes = self._lanes[width] = (self._lanes_of(1 if width == 1 else 2), width)
+        args = (*self._head, int(n_steps), *self._fixed, *lanes)
+        if n_queues == 1:           # one block (a lone member): no thread pool to start or wait for
+            self._queue_kernel(*args, queue, False)
+        else:
+            self._parallel_kernel(*args, queue, queue_start, False)
 
 
 def _strictly_increasing(points):
