@@ -145,6 +145,38 @@ def compiled_sources_key(package_dir: pathlib.Path | None = None) -> str:
     return digest.hexdigest()[:16]
 
 
+def _stamped_sources_key(base: pathlib.Path) -> str:
+    """:func:`compiled_sources_key` of the installed package, read back from
+    ``base/sources.json`` while no module's size or modification time (ns)
+    has changed - the test numba applies to its own cached functions; reading
+    and hashing every module costs each process about 7 ms, listing them 1-2 ms."""
+    root = pathlib.Path(__file__).resolve().parent
+    try:
+        stamps = [[str(p.relative_to(root)), st.st_mtime_ns, st.st_size]
+                  for p in sorted(root.rglob("*.py")) for st in (p.stat(),)]
+    except OSError:
+        return compiled_sources_key(root)
+    stamp = hashlib.sha256(json.dumps([str(root), stamps]).encode()).hexdigest()
+    memo = base / "sources.json"
+    try:
+        known = json.loads(memo.read_text())
+    except (OSError, ValueError):
+        known = {}
+    if not isinstance(known, dict):
+        known = {}
+    key = known.get(stamp)
+    if isinstance(key, str):
+        return key
+    key = compiled_sources_key(root)
+    try:
+        base.mkdir(parents=True, exist_ok=True)
+        with atomic_open(memo, "w") as f:
+            f.write(json.dumps({stamp: key}))
+    except OSError:
+        pass
+    return key
+
+
 def configure_numba_cache() -> pathlib.Path | None:
     """Point numba's cache at ``$VBI_CACHE_DIR/numba/<compiled_sources_key>``
     (unless the user set ``NUMBA_CACHE_DIR``), pruning all but the newest
@@ -158,7 +190,7 @@ def configure_numba_cache() -> pathlib.Path | None:
     if os.environ.get("NUMBA_CACHE_DIR"):
         return None
     base = cache_root() / "numba"
-    folder = base / compiled_sources_key()
+    folder = base / _stamped_sources_key(base)
     try:
         folder.mkdir(parents=True, exist_ok=True)
         os.utime(folder)

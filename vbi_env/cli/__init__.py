@@ -76,12 +76,13 @@ def output_dir(option: str, path) -> pathlib.Path | None:
     return path
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(commands=COMMANDS) -> argparse.ArgumentParser:
+    """The ``vbi`` parser with the sub-commands ``commands`` (default: all)."""
     parser = _Parser(prog="vbi", description="Vehicle-bridge interaction simulator")
     parser.add_argument("--debug", action="store_true",
                         help="on an internal error (or any error), show the Python traceback")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for name in COMMANDS:
+    for name in commands:
         try:
             module = importlib.import_module(f"{__name__}.{name}_cmd")
         except ModuleNotFoundError as exc:      # a command whose module is not there yet
@@ -140,8 +141,22 @@ def _run(args):
     return None, EXIT_USAGE
 
 
+def _requested(argv) -> tuple:
+    """The sub-command named on the command line, alone: building the
+    parsers of the others costs a process about 10 ms.  All of them when
+    none (or an unknown one) is named, so usage, ``--help`` and the error
+    message list every command."""
+    for arg in argv:
+        if not arg.startswith("-"):
+            return (arg,) if arg in COMMANDS else COMMANDS
+        if arg not in ("--debug",):         # -h / --help, or an unknown option: the whole parser
+            return COMMANDS
+    return COMMANDS
+
+
 def main(argv=None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_requested(argv))
     args = parser.parse_args(argv)
     with warnings.catch_warnings():
         warnings.simplefilter("default")

@@ -409,66 +409,44 @@ class _FixedTypes:
 
 
 class _IntervalCalls:
-    """The three compiled calls of a control interval on the episodes' own
-    arrays (the same objects for the episodes' life, so their types are
-    fixed): :func:`~vbi_env.envs.bookkeeping.start_interval`, the
-    integration (:func:`~vbi_env.solver.fixed_step.advance` of every member
-    by up to ``steps`` steps with ``observe_end``, no history) and
+    """The compiled calls of a control interval on the episodes' own arrays
+    (the same objects for the episodes' life, so their types are fixed):
+    :func:`~vbi_env.envs.bookkeeping.start_interval`, the integration
+    (:func:`~vbi_env.solver.fixed_step.advance` of every member by up to
+    ``n_steps`` steps with ``observe_end``, no history) and
     :func:`~vbi_env.envs.bookkeeping.finish_interval`, plus
     :func:`~vbi_env.envs.bookkeeping.observe`."""
 
     def __init__(self, episodes: "CrossingEpisodes"):
-        from ..coupling.kernels import lanes_of
-        from ..solver.fixed_step import History, _advance, _advance_queue
         from .bookkeeping import finish_interval, observe, start_interval
 
-        system, y, M, mon = episodes.system, episodes.y, episodes.members, episodes.monitor
-        B = y.shape[0]
-        history = History.empty(B, 0, y.shape[1], system.n_wheels, len(system.effects))
-        S = system.tables
-        self._lanes_of = lanes_of
+        self._episodes = episodes
         self._start, self._finish, self._observe = (_FixedTypes(start_interval), _FixedTypes(finish_interval),
                                                     _FixedTypes(observe))
-        self._queue_kernel, self._parallel_kernel = _FixedTypes(_advance_queue), _FixedTypes(_advance)
-        self.steps_left = M.steps_left
-        self._head = (y, M.t_s)
-        # as advance(system, y, t, n, steps_left, monitor, None, observe_end=True) passes them
-        self._fixed = (M.steps_left, float(system.dt_s), S.vehicle, S.bridge, S.effect, S.options, system.kin,
-                       mon.arrays(), history.arrays(), False, True)
-        self._book = (system.kin, M, episodes.constants)
-        self._mon = mon.arrays()
-        self._y = y
-        self._lanes: dict = {}
+        self._kernels: dict = {}
+        self._book = (episodes.system.kin, episodes.members, episodes.constants)
+        self._mon = episodes.monitor.arrays()
 
     def start(self, actions) -> None:
         self._start(actions, *self._book)
 
     def finish(self) -> None:
-        self._finish(self._y, self._mon, *self._book)
+        self._finish(self._episodes.y, self._mon, *self._book)
 
     def observe(self) -> None:
-        self._observe(self._y, self._mon, *self._book)
+        self._observe(self._episodes.y, self._mon, *self._book)
 
     def advance(self, n_steps: int) -> None:
         """``advance(system, y, t, n_steps, steps_left, monitor, None, observe_end=True)``."""
-        import numba as nb
+        from ..solver.fixed_step import advance_call
 
-        from ..solver.fixed_step import block_width, worker_queues
-
-        steps_left = self.steps_left
-        B = steps_left.shape[0]
-        threads = 1 if B == 1 else nb.get_num_threads()
-        width = block_width(B, threads)
-        n_queues = min(threads, -(-B // width))
-        queue, queue_start = worker_queues(np.minimum(steps_left, int(n_steps)), n_queues)
-        lanes = self._lanes.get(width)
-        if lanes is None:
-            lanes = self._lanes[width] = (self._lanes_of(1 if width == 1 else 2), width)
-        args = (*self._head, int(n_steps), *self._fixed, *lanes)
-        if n_queues == 1:           # one block (a lone member): no thread pool to start or wait for
-            self._queue_kernel(*args, queue, False)
-        else:
-            self._parallel_kernel(*args, queue, queue_start, False)
+        ep = self._episodes
+        kernel, args = advance_call(ep.system, ep.y, ep.members.t_s, n_steps, ep.members.steps_left, ep.monitor,
+                                    None, observe_end=True)
+        call = self._kernels.get(kernel)
+        if call is None:
+            call = self._kernels[kernel] = _FixedTypes(kernel)
+        call(*args)
 
 
 def _strictly_increasing(points):

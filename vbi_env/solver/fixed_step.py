@@ -555,6 +555,15 @@ def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.n
         ``last_force``, and the vehicle rows of ``y`` stay at their values of
         that moment.  Not with a ``history``.
     """
+    kernel, args = advance_call(system, y, t, n_steps, steps_left, monitor, history, observe_end, tail_bridge_only)
+    kernel(*args)
+
+
+def advance_call(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.ndarray, monitor: Monitor,
+                 history: History | None = None, observe_end: bool = False, tail_bridge_only: bool = False):
+    """``(kernel, args)`` such that ``kernel(*args)`` is :func:`advance` with
+    these arguments: the compiled function it runs and what it passes it (for
+    a caller that calls it on arrays of fixed types again and again)."""
     if history is None:
         history = History.empty(y.shape[0], 0, y.shape[1], system.n_wheels, len(system.effects))
         record = False
@@ -572,6 +581,5 @@ def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.n
             width)
     tail = bool(tail_bridge_only and not record)
     if n_queues == 1:           # one block (a lone member): no thread pool to start or wait for
-        _advance_queue(*args, queue, tail)
-    else:
-        _advance(*args, queue, queue_start, tail)
+        return _advance_queue, (*args, queue, tail)
+    return _advance, (*args, queue, queue_start, tail)
