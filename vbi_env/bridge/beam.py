@@ -323,7 +323,7 @@ class BeamBridge(ModalBridge):
         """The disk-cache key of the beam's sampled residual modes
         (:func:`vbi_env.coupling.system.residual_modes`): the stiffness and the
         modes they subtract, bit for bit; None without the disk cache."""
-        if not self._use_cache:
+        if not getattr(self, "_use_cache", False):
             return None
         import hashlib
 
@@ -408,7 +408,7 @@ class BeamBridge(ModalBridge):
         n = 2 * self._mesh.nodes_m.size
         C = np.zeros((n, n))
         C[np.ix_(f, f)] = scipy.linalg.cho_solve_banded((self._Kff_cholesky, False), np.eye(f.size))
-        if self._use_cache:
+        if getattr(self, "_use_cache", False):
             write_arrays(self._compliance_path(), {"compliance": C})
         return C
 
