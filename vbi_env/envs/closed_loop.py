@@ -248,6 +248,7 @@ class CrossingEpisodes:
         self.initial_speeds_mps = np.zeros((B, nv))
         self.monitor = Monitor.empty(B, self.E, self.system.n_wheels)
         self.constants = self._constants()
+        self._calls = _IntervalCalls(self)
 
     def _constants(self):
         from .bookkeeping import IntervalConstants
@@ -333,15 +334,14 @@ class CrossingEpisodes:
         member, and :func:`~vbi_env.envs.bookkeeping.finish_interval` does the
         rest.  Members that are done keep their state (their rows are not
         meaningful)."""
-        from ..solver.fixed_step import advance
-        from .bookkeeping import finish_interval, start_interval
-
         actions = np.ascontiguousarray(actions, float).reshape(self.B, self.n_actions)
+        if not (actions.flags.writeable and actions.flags.aligned):     # the one array type the compiled calls take
+            actions = actions.copy()
         self._first_step_entries(actions)
-        M, kin, mon = self.members, self.system.kin, self.monitor
-        start_interval(actions, kin, M, self.constants)
-        advance(self.system, self.y, M.t_s, self.steps_per_action, M.steps_left, mon, None, observe_end=True)
-        finish_interval(self.y, mon.arrays(), kin, M, self.constants)
+        M, calls = self.members, self._calls
+        calls.start(actions)
+        calls.advance(self.steps_per_action)
+        calls.finish()
         info = {"objective": M.objective.copy(), "daf": M.daf.copy(), "peak": M.peak.copy(),
                 "daf_per_effect": M.daf_per_effect.copy(), "speed_kmh": M.v_mps * 3.6,
                 "acceleration_mps2": M.last_acc_mps2.copy(), "time_s": M.t_s.copy(),
@@ -353,9 +353,7 @@ class CrossingEpisodes:
     def observe(self) -> np.ndarray:
         """Observations of every member (B, n_obs) at their times, clipped to the bounds
         (:func:`~vbi_env.envs.bookkeeping.observe`)."""
-        from .bookkeeping import observe
-
-        observe(self.y, self.monitor.arrays(), self.system.kin, self.members, self.constants)
+        self._calls.observe()
         return self.members.obs.copy()
 
     # ------------------------------------------------------------ replay
@@ -383,6 +381,72 @@ class CrossingEpisodes:
     def episode_scenario(self, b: int) -> Scenario:
         """Member ``b``'s episode as a scenario (:meth:`episode_overrides`)."""
         return with_overrides(self.scenario, self.episode_overrides(b))
+
+
+class _FixedTypes:
+    """A compiled (numba) function called on arguments whose numba types never
+    change: its first call goes through numba's dispatcher (which loads or
+    compiles the overload), later calls go straight to that overload's entry
+    point.  The dispatcher resolves the type of every argument on every call,
+    and the episode's named tuples hold some 80 arrays: 10-20 us a call, three
+    calls a control interval, against 100 solver steps of a lone member in
+    about 1.4 ms.  The same machine code runs either way."""
+
+    __slots__ = ("dispatcher", "entry")
+
+    def __init__(self, dispatcher):
+        self.dispatcher = dispatcher
+        self.entry = None
+
+    def __call__(self, *args):
+        if self.entry is not None:
+            return self.entry(*args)
+        out = self.dispatcher(*args)
+        sig = tuple(self.dispatcher.typeof_pyval(a) for a in args)
+        overload = self.dispatcher.overloads.get(sig)
+        self.entry = overload.entry_point if overload is not None else self.dispatcher
+        return out
+
+
+class _IntervalCalls:
+    """The compiled calls of a control interval on the episodes' own arrays
+    (the same objects for the episodes' life, so their types are fixed):
+    :func:`~vbi_env.envs.bookkeeping.start_interval`, the integration
+    (:func:`~vbi_env.solver.fixed_step.advance` of every member by up to
+    ``n_steps`` steps with ``observe_end``, no history) and
+    :func:`~vbi_env.envs.bookkeeping.finish_interval`, plus
+    :func:`~vbi_env.envs.bookkeeping.observe`."""
+
+    def __init__(self, episodes: "CrossingEpisodes"):
+        from .bookkeeping import finish_interval, observe, start_interval
+
+        self._episodes = episodes
+        self._start, self._finish, self._observe = (_FixedTypes(start_interval), _FixedTypes(finish_interval),
+                                                    _FixedTypes(observe))
+        self._kernels: dict = {}
+        self._book = (episodes.system.kin, episodes.members, episodes.constants)
+        self._mon = episodes.monitor.arrays()
+
+    def start(self, actions) -> None:
+        self._start(actions, *self._book)
+
+    def finish(self) -> None:
+        self._finish(self._episodes.y, self._mon, *self._book)
+
+    def observe(self) -> None:
+        self._observe(self._episodes.y, self._mon, *self._book)
+
+    def advance(self, n_steps: int) -> None:
+        """``advance(system, y, t, n_steps, steps_left, monitor, None, observe_end=True)``."""
+        from ..solver.fixed_step import advance_call
+
+        ep = self._episodes
+        kernel, args = advance_call(ep.system, ep.y, ep.members.t_s, n_steps, ep.members.steps_left, ep.monitor,
+                                    None, observe_end=True)
+        call = self._kernels.get(kernel)
+        if call is None:
+            call = self._kernels[kernel] = _FixedTypes(kernel)
+        call(*args)
 
 
 def _strictly_increasing(points):
