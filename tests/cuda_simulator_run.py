@@ -21,8 +21,29 @@ def rel_diff(a, b) -> float:
     return float(np.max(np.where(same, 0.0, np.abs(a - b) / np.where(scale > 0, scale, 1.0))))
 
 
+def env_run(backend: str, steps: int = 40) -> tuple:
+    """Observations and rewards of the closed-loop vector env under fixed random actions."""
+    from vbi_env.envs.crossing_vector import CrossingVectorEnv
+
+    env = CrossingVectorEnv("asvej_beam_scania", num_envs=3, backend=backend,
+                            overrides={"road.approach_length": 3.0, "free_vibration": 0.2})
+    rng = np.random.default_rng(7)
+    obs, _ = env.reset(seed=3)
+    seen, rewards = [obs], []
+    for _ in range(steps):
+        obs, reward, term, trunc, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
+        seen.append(obs)
+        rewards.append(reward)
+    return np.array(seen), np.array(rewards)
+
+
 def main(names):
     out = {}
+    if "env" in names:
+        names = [n for n in names if n != "env"]
+        (o_cpu, r_cpu), (o_gpu, r_gpu) = env_run("cpu"), env_run("cuda")
+        out["env"] = {"observations": rel_diff(o_cpu, o_gpu), "rewards": rel_diff(r_cpu, r_gpu),
+                      "nonzero_rewards": int(np.count_nonzero(r_cpu))}
     for name in names:
         system = case_system(name)
         for record in (False, True):

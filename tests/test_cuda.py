@@ -113,6 +113,17 @@ def test_simulator_launch_equals_the_cpu_kernels():
         assert max(diffs.values()) <= 1e-12, (case, {k: v for k, v in diffs.items() if v > 1e-12})
 
 
+def test_closed_loop_vector_env_on_the_simulator_equals_the_cpu():
+    pytest.importorskip("numba_cuda")
+    pytest.importorskip("gymnasium")
+    proc = subprocess.run([sys.executable, "-m", "tests.cuda_simulator_run", "env"], cwd=ROOT,
+                          env=_simulator_env(), capture_output=True, text=True, timeout=1200)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    got = json.loads(proc.stdout.strip().splitlines()[-1])["env"]
+    assert got["nonzero_rewards"] > 0
+    assert got["observations"] == 0.0 and got["rewards"] == 0.0
+
+
 def test_bench_backend_cuda_on_the_simulator():
     pytest.importorskip("numba_cuda")
     proc = subprocess.run([sys.executable, "-m", "vbi_env.cli", "bench", "--backend", "cuda", "--quick",

@@ -133,10 +133,11 @@ class CrossingEpisodes:
                  max_accel: float = 2.0, v_min_kmh: float = 10.0, v_max_kmh: float | None = None,
                  objective: str | None = None, randomize: bool = False, time_limit_s: float | None = None,
                  travel_margin_m: float | None = None, max_entry_delay_s: float = 1.0, mu: float = 0.8,
-                 max_jerk: float | None = None):
+                 max_jerk: float | None = None, backend: str = "cpu"):
         from ..road import build_road
         from ..search.space import get_bridge
         from ..simulation import assemble, scenario_effects, static_envelope, vehicle_models
+        from ..solver.fixed_step import check_backend
 
         ov = check_overrides(overrides)
         if objective is not None:
@@ -148,6 +149,7 @@ class CrossingEpisodes:
         args = check_arguments(sc.dt_s, control_interval, max_accel, v_min_kmh, v_max_kmh, time_limit_s,
                                travel_margin_m, max_entry_delay_s, mu, max_jerk)
         self.B = env_count("num_envs", batch)
+        self.backend = check_backend(backend, available=True)
         randomize = env_flag("randomize", randomize)
         self.scenario = sc
         self.objective = sc.search.objective
@@ -437,10 +439,15 @@ class _IntervalCalls:
         self._observe(self._episodes.y, self._mon, *self._book)
 
     def advance(self, n_steps: int) -> None:
-        """``advance(system, y, t, n_steps, steps_left, monitor, None, observe_end=True)``."""
-        from ..solver.fixed_step import advance_call
+        """``advance(system, y, t, n_steps, steps_left, monitor, None, observe_end=True)``
+        on the episodes' backend."""
+        from ..solver.fixed_step import advance, advance_call
 
         ep = self._episodes
+        if ep.backend != "cpu":
+            advance(ep.system, ep.y, ep.members.t_s, n_steps, ep.members.steps_left, ep.monitor, None,
+                    observe_end=True, backend=ep.backend)
+            return
         kernel, args = advance_call(ep.system, ep.y, ep.members.t_s, n_steps, ep.members.steps_left, ep.monitor,
                                     None, observe_end=True)
         call = self._kernels.get(kernel)

@@ -34,9 +34,13 @@ from .crossing import member_info, record_replay
 class CrossingVectorEnv(VectorEnv):
     """``num_envs`` members of ``vbi_env/Crossing-v0`` integrated together.
 
-    Keywords as :class:`~vbi_env.envs.crossing.CrossingEnv`, plus ``num_envs``
-    and ``record_members`` (member indices whose finished episodes are written
-    to rerun; ``record_path`` may contain ``{member}`` and ``{episode}``).
+    Keywords as :class:`~vbi_env.envs.crossing.CrossingEnv`, plus ``num_envs``,
+    ``record_members`` (member indices whose finished episodes are written
+    to rerun; ``record_path`` may contain ``{member}`` and ``{episode}``) and
+    ``backend`` (``"cpu"``, or ``"cuda"``: each control interval's steps of
+    all members in one GPU launch, one thread per member, the same
+    observations and rewards; it launches and copies the state once per
+    interval, so it pays only for thousands of members).
     ``infos`` is the gymnasium vector dict (arrays with ``_key`` masks); a
     finished episode's ``final_info`` has ``episode_overrides``: the scenario
     overrides (speed profiles, entry times) that replay it open loop
