@@ -97,6 +97,7 @@ nav:
       - Search methods vs the certified optimum: studies/search-methods.md
       - Certification and screening: studies/certification.md
       - Speed sweep: studies/speed-sweep.md
+      - The friction law and the published results: studies/friction-law.md
   - Performance: performance.md
   - Design: design.md
   - API reference: api.md
