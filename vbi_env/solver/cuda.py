@@ -42,9 +42,10 @@ from ..errors import ScenarioError
 from .fixed_step import (DIVERGENCE_LIMIT, History, Monitor, integrate_tail, left_for_good, observe_state,
                          rk4_step)
 
-#: Threads per CUDA block (a multiple of the warp's 32).  Each thread keeps a
-#: large state in registers and local memory; 64 leaves room for several
-#: blocks per streaming multiprocessor.
+#: Threads per CUDA block (a multiple of the warp's 32).  A thread's arrays
+#: live in the work arrays (global memory, interleaved by thread as local
+#: memory would be) and its scalars in registers; the kernel is large and
+#: register-hungry, so small blocks leave room for several per multiprocessor.
 THREADS_PER_BLOCK = 64
 
 
