@@ -671,6 +671,33 @@ def wheel_forces(y, S, tp, sw, lanes, solve_residual):
                     _add_wheel(acc, psi_wl, F[w, l])
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def _subtract_element_forces(gen, bs_idx, bs_val, forces, W):
+    """``gen -= B_s^T forces``: the suspension elements' forces ``forces``
+    (ns, W) on the generalised vehicle forces ``gen`` (nq, W), ``B_s`` in its
+    sparse rows ``bs_idx``, ``bs_val``."""
+    for e in range(bs_idx.shape[0]):
+        fe = forces[e]
+        for c in range(bs_idx.shape[1]):
+            gk = gen[ix(bs_idx[e, c])]
+            val = bs_val[e, c]
+            for l in range(W):
+                gk[l] -= val * fe[l]
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def _add_inverse_mass_times(dy, off, minv, minv_lo, minv_hi, gen, W):
+    """``dy[off:off + nq] += M^-1 gen``: accelerations of the generalised
+    forces ``gen`` (nq, W), row i of ``M^-1`` zero outside ``minv_lo[i]:minv_hi[i]``."""
+    for i in range(minv.shape[0]):
+        dv = dy[off + i]
+        for c in range(minv_lo[i], minv_hi[i]):
+            mic = minv[i, c]
+            gc = gen[c]
+            for l in range(W):
+                dv[l] += mic * gc[l]
+
+
 # ----------------------------------------------------------- right-hand side
 @step_kernel
 def rhs(y, dy, S, tp, sw, lanes, solve_residual):
@@ -745,14 +772,7 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
         for l in range(W):
             ext[e, l] = (spring_k[e] * ext[e, l] + spring_c[e] * rate[e, l]
                          + element_friction(law, rate[e, l], spring_fpull[e], spring_fcomp[e], v_reg, held[e, l]))
-    for e in range(ns):
-        fe = ext[e]
-        for c in range(bs_idx.shape[1]):
-            k = ix(bs_idx[e, c])
-            val = bs_val[e, c]
-            gk = gen[k]
-            for l in range(W):
-                gk[l] -= val * fe[l]
+    _subtract_element_forces(gen, bs_idx, bs_val, ext, W)
     for w in range(nw):
         P = static_load[w]
         Fw = F[w]
@@ -768,11 +788,7 @@ def rhs(y, dy, S, tp, sw, lanes, solve_residual):
         for l in range(W):
             dq[l] = vi[l]
             dv[l] = 0.0
-        for c in range(minv_lo[i], minv_hi[i]):
-            mic = minv[i, c]
-            gc = gen[c]
-            for l in range(W):
-                dv[l] += mic * gc[l]
+    _add_inverse_mass_times(dy, off_v, minv, minv_lo, minv_hi, gen, W)
     load = sw.scratch[0]
     for j in range(nm):
         w2 = omega[j] ** 2
@@ -828,21 +844,8 @@ def coulomb_friction(y, k1, dt, S, sw, lanes):
         gi = gen[i]
         for l in range(W):
             gi[l] = 0.0
-    for e in range(ns):
-        fe = held[e]
-        for c in range(bs_idx.shape[1]):
-            k = ix(bs_idx[e, c])
-            val = bs_val[e, c]
-            gk = gen[k]
-            for l in range(W):
-                gk[l] -= val * fe[l]
-    for i in range(nq):
-        dv = k1[off_v + i]
-        for c in range(minv_lo[i], minv_hi[i]):
-            mic = minv[i, c]
-            gc = gen[c]
-            for l in range(W):
-                dv[l] += mic * gc[l]
+    _subtract_element_forces(gen, bs_idx, bs_val, held, W)
+    _add_inverse_mass_times(k1, off_v, minv, minv_lo, minv_hi, gen, W)
 
 
 # ----------------------------------------------------------------- effects
