@@ -225,8 +225,13 @@ def test_no_device_is_one_line_and_exit_2():
 def test_backend_cuda_refuses_worker_processes():
     from vbi_env.executors import make_executor
 
-    with pytest.raises(ScenarioError, match="runs its batches in this process"):
-        make_executor("process", 2, backend="cuda")
+    for kind, workers in (("process", 2), ("ray", None), (None, 2)):
+        with pytest.raises(ScenarioError, match="runs its batches in this process"):
+            make_executor(kind, workers, backend="cuda")
+    if not _device_visible():          # an in-process kind by any of its names gets as far as the device check
+        for kind in (None, "inprocess", "in-process", "local"):
+            with pytest.raises(vc.CudaUnavailableError):
+                make_executor(kind, backend="cuda")
 
 
 def test_a_batch_larger_than_the_device_memory_is_refused():

@@ -248,12 +248,12 @@ def make_executor(kind: str = "inprocess", workers: int | None = None, *, batch_
     (in-process only): the batches integrate on the GPU."""
     from .errors import ScenarioError
 
-    if backend != "cpu" and (kind not in (None, "inprocess") or (workers and int(workers) > 1)):
+    in_process = kind is None and not (workers and int(workers) > 1)
+    kind = "process" if kind is None and not in_process else kind
+    kind = "inprocess" if kind is None else str(kind).lower().replace("-", "").replace("_", "")
+    if backend != "cpu" and kind not in ("inprocess", "local", "batched"):
         raise ScenarioError(f"backend {backend!r} runs its batches in this process: leave out --executor and "
                             "--workers")
-    if kind is None:
-        kind = "process" if workers and int(workers) > 1 else "inprocess"
-    kind = str(kind).lower().replace("-", "").replace("_", "")
     if kind in ("inprocess", "local", "batched"):
         return InProcessExecutor(batch_size=batch_size, backend=backend)
     if kind in ("process", "processes"):

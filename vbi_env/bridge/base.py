@@ -129,6 +129,12 @@ class ModalBridge(ABC):
         ``omega_j^2 m Phi_j`` (Kirkegaard et al. 1997, eq. 53 generalised), shape (N,).
         For a deflection this is exactly ``Phi_j(p)``."""
 
+    def residual_cache_payload(self) -> dict | None:
+        """The disk-cache key of the bridge's sampled residual modes
+        (:func:`vbi_env.coupling.system.residual_modes`), or None: not cached
+        on disk (a bridge whose modes are not themselves cached)."""
+        return None
+
     # ---------------------------------------------------------- derived
     def _modal_static_weight(self) -> np.ndarray:
         """``1 / (omega_j^2 M_j)``, shape (N,)."""

@@ -407,7 +407,7 @@ class ResidualModes:
 def residual_modes(bridge: ModalBridge, lines_y: np.ndarray, n_points: int, cache: dict) -> ResidualModes:
     """:class:`ResidualModes` of ``bridge`` on the wheel lines ``lines_y`` (m),
     sampled at ``n_points`` along the deck (pairs of lines cached on the bridge;
-    on disk too for a bridge with a ``residual_cache_payload``, the beam, so a
+    on disk too where the bridge gives a ``residual_cache_payload``, the beam, so a
     warm process does not import scipy for the eigensolve)."""
     xr = np.linspace(0.0, bridge.length_m, n_points)
     n_lines = len(lines_y)
@@ -436,7 +436,7 @@ def residual_modes(bridge: ModalBridge, lines_y: np.ndarray, n_points: int, cach
         return ResidualModes(np.ascontiguousarray(shapes), np.sign(lam), lam, float(np.abs(big).max()))
 
     def compute_or_read():
-        payload = getattr(bridge, "residual_cache_payload", lambda: None)()
+        payload = bridge.residual_cache_payload()
         if payload is None:
             return compute()
         from ..cache import cache_file, read_arrays, write_arrays

@@ -39,8 +39,8 @@ import numpy as np
 
 from ..coupling.kernels import StageWork, TimePart, make_stage_work, make_time_part, rhs, time_part
 from ..errors import ScenarioError
-from .fixed_step import (DIVERGENCE_LIMIT, History, Monitor, integrate_tail, left_for_good, observe_state,
-                         rk4_step)
+from .fixed_step import (DIVERGENCE_LIMIT, History, Monitor, advance_outputs, integrate_tail, left_for_good,
+                         observe_state, rk4_step)
 
 #: Threads per CUDA block (a multiple of the warp's 32).  A thread's arrays
 #: live in the work arrays (global memory, interleaved by thread as local
@@ -313,14 +313,12 @@ def advance_cuda(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left:
         No CUDA device is visible.
     """
     cuda = require_cuda()
+    from .cuda_kernel import crossing_kernel as kernel
+
     B = y.shape[0]
     if B == 0:
         return
-    if history is None:
-        history = History.empty(B, 0, y.shape[1], system.n_wheels, len(system.effects))
-        record = False
-    else:
-        record = True
+    history, record, tail = advance_outputs(system, y, history, tail_bridge_only)
     S = system.tables
     order = np.argsort(-np.minimum(steps_left, int(n_steps)), kind="stable").astype(np.int64)
     run = Run(y, t, steps_left, order)
@@ -331,10 +329,8 @@ def advance_cuda(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left:
     d_S, d_K, d_run, d_work, d_mon, d_hist = (_device_copy(x, cuda, stream)
                                               for x in (S, system.kin, run, work, mon, hist))
     blocks = -(-B // int(threads_per_block))
-    from .cuda_kernel import crossing_kernel as kernel
-
-    args = (B, int(n_steps), float(system.dt_s), bool(observe_end), bool(tail_bridge_only and not record), record,
-            d_S, d_K, d_run, d_work, d_mon, d_hist)
+    args = (B, int(n_steps), float(system.dt_s), bool(observe_end), tail, record, d_S, d_K, d_run, d_work, d_mon,
+            d_hist)
     with exact_multiply_add():
         if stream is None:
             kernel[blocks, int(threads_per_block)](*args)

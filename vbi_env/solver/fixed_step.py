@@ -24,11 +24,11 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from ..coupling.system import Tables
-from ..errors import ScenarioError
 from ..coupling.kernels import (FRICTION_COULOMB, LANES, coulomb_friction, effect_values, ix, lane_count, lanes_of,
                                 make_stage_work_jit, make_time_part_jit, modal_acceleration, modal_effect, rhs,
                                 step_kernel, time_part)
+from ..coupling.system import Tables
+from ..errors import ScenarioError
 
 #: |state| above this (m, rad, m/s, modal units) is a blown-up run.
 DIVERGENCE_LIMIT = 1e3
@@ -422,8 +422,7 @@ def _integrate_queue(y, t, n_steps, steps_left, dt, S, K, mon, hist, record, obs
                 for l in range(W):
                     active[l] = ending[l] and healthy[l] and not tailing[l]
                 rhs(yb, k1, S, tp0, sw, lanes, True)
-                observe_state(tl, yb, members, active, S, K, tp0, force, dyn, st, mon, hist, record,
-                         lanes)
+                observe_state(tl, yb, members, active, S, K, tp0, force, dyn, st, mon, hist, record, lanes)
             for l in range(W):
                 if ending[l]:
                     b = members[l]
@@ -531,6 +530,22 @@ def _lpt_owners(sorted_steps, workers):
     return owner
 
 
+class Outputs(NamedTuple):
+    """What :func:`advance` records into, whichever backend runs it."""
+
+    history: History            # the caller's, or an empty one (capacity 0) that records nothing
+    record: bool                # the caller asked for a history
+    tail_bridge_only: bool      # the bridge-only tail is taken (never while recording)
+
+
+def advance_outputs(system, y: np.ndarray, history: History | None, tail_bridge_only: bool) -> Outputs:
+    """The :class:`Outputs` of an :func:`advance` call on the states ``y`` (B, n_state)."""
+    if history is None:
+        return Outputs(History.empty(y.shape[0], 0, y.shape[1], system.n_wheels, len(system.effects)), False,
+                       bool(tail_bridge_only))
+    return Outputs(history, True, False)
+
+
 #: The backends of :func:`advance`: the CPU kernels and the CUDA kernel (:mod:`vbi_env.solver.cuda`).
 BACKENDS = ("cpu", "cuda")
 
@@ -595,11 +610,7 @@ def advance_call(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left:
     the CPU with these arguments: the compiled function it runs and what it
     passes it (for a caller that calls it on arrays of fixed types again and
     again)."""
-    if history is None:
-        history = History.empty(y.shape[0], 0, y.shape[1], system.n_wheels, len(system.effects))
-        record = False
-    else:
-        record = True
+    history, record, tail = advance_outputs(system, y, history, tail_bridge_only)
     S = system.tables
     B = y.shape[0]
     threads = 1 if B == 1 else nb.get_num_threads()     # a lone member never starts the thread pool
@@ -610,7 +621,6 @@ def advance_call(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left:
     args = (y, t, int(n_steps), steps_left, float(system.dt_s), S.vehicle, S.bridge, S.effect, S.options,
             system.kin, monitor.arrays(), history.arrays(), record, observe_end, lanes_of(1 if width == 1 else 2),
             width)
-    tail = bool(tail_bridge_only and not record)
     if n_queues == 1:           # one block (a lone member): no thread pool to start or wait for
         return _advance_queue, (*args, queue, tail)
     return _advance, (*args, queue, queue_start, tail)
