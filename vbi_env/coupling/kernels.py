@@ -218,12 +218,17 @@ def _clip(x, lo, hi):
     return min(max(x, lo), hi)
 
 
-@step_kernel
-def coulomb_lane(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp):
-    """Implicit Coulomb friction of one member's suspension elements in one step.
+#: Rows of the sweeps' per-lane scratch (``StageWork.pgs``, (PGS_ROWS, W)).
+PGS_RELAX, PGS_LAST, PGS_MOVED, PGS_ACTIVE, PGS_SUM, PGS_SWEEPS = range(6)
+PGS_ROWS = 6
 
-    Finds the friction forces ``f`` (ns,, N, tension positive) for which the
-    element rates predicted at the end of the step,
+
+@step_kernel
+def coulomb_block(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp, pgs, lanes):
+    """Implicit Coulomb friction of a block's suspension elements in one step.
+
+    Finds, for every lane, the friction forces ``f`` (ns, W; N, tension
+    positive) for which the element rates predicted at the end of the step,
     ``v = free_rate - dt W f`` (``W = B_s M^-1 B_s^T``: the element rates'
     response to element forces, hinges included through the reduced mass
     matrix), satisfy Coulomb's law element by element:
@@ -234,57 +239,91 @@ def coulomb_lane(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp):
 
     These are the optimality conditions of the strictly convex problem
     ``min dt f.W f / 2 - f.free_rate`` on the box ``[-F_comp, F_pull]``, so
-    the solution exists and is unique; projected Gauss-Seidel on ``W``
-    (:func:`coulomb_sweeps`, over-relaxed where it converges slowly) finds
+    the solution exists and is unique; projected Gauss-Seidel on ``W`` finds
     it (exact after one update for a single element:
     ``f = clip(free_rate / (dt W_ee), -F_comp, F_pull)``).  Every element then
     dissipates: ``f_e v_e >= 0``.  ``w_lo, w_hi`` (ns,) bound the non-zero
     columns of each row of ``W`` (it is block-diagonal by vehicle),
-    ``inv_w_diag = 1 / W_ee``.  Starts from the one-element solutions, sweeps
-    until no force moves by more than :data:`COULOMB_TOLERANCE` of its level
-    (at most :data:`COULOMB_MAX_SWEEPS` sweeps); returns the sweeps taken.
-    The arithmetic depends on the member's own values only.
+    ``inv_w_diag = 1 / W_ee``.
+
+    Each lane starts from the one-element solutions and sweeps until no force
+    moved by more than :data:`COULOMB_TOLERANCE` of its level (at most
+    :data:`COULOMB_MAX_SWEEPS` sweeps), over-relaxed by
+    :data:`COULOMB_RELAXATION` from its first sweep that moved more than
+    :data:`COULOMB_SLOW_RATIO` of the one before; a lane that has converged
+    keeps its forces while the others sweep on.  The sweeps run over the
+    lanes side by side, and a lane's arithmetic depends on its own values
+    only, so its forces are bit-identical alone or in any block.  ``pgs``
+    (:data:`PGS_ROWS`, W) is scratch; its row :data:`PGS_SWEEPS` returns each
+    lane's sweeps plus one.
     """
     ns = f.shape[0]
+    W = lane_count(lanes, f.shape[1])
     inv_dt = 1.0 / dt
+    relax, last, moved, active, acc, sweeps = (pgs[PGS_RELAX], pgs[PGS_LAST], pgs[PGS_MOVED], pgs[PGS_ACTIVE],
+                                               pgs[PGS_SUM], pgs[PGS_SWEEPS])
     for e in range(ns):
-        f[e] = _clip(free_rate[e] * inv_dt * inv_w_diag[e], -f_comp[e], f_pull[e])
+        fe, ve = f[e], free_rate[e]
+        lo, hi, d = -f_comp[e], f_pull[e], inv_w_diag[e]
+        for l in range(W):
+            fe[l] = _clip(ve[l] * inv_dt * d, lo, hi)
+    for l in range(W):
+        sweeps[l] = 1.0
+        relax[l] = 1.0
+        last[l] = np.inf
+        active[l] = 1.0
     if ns < 2:
-        return 1
-    return coulomb_sweeps(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp, COULOMB_RELAXATION)
-
-
-@step_kernel
-def coulomb_sweeps(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp, omega):
-    """Projected Gauss-Seidel sweeps of the problem of :func:`coulomb_lane`
-    from the forces ``f`` (inside their box), in place: over-relaxed by
-    ``omega`` from the first sweep that moved more than
-    :data:`COULOMB_SLOW_RATIO` of the one before, until no force moves by more
-    than :data:`COULOMB_TOLERANCE` of its level (at most
-    :data:`COULOMB_MAX_SWEEPS` sweeps); returns the sweeps taken plus one.
-    ``omega = 1`` is plain projected Gauss-Seidel."""
-    ns = f.shape[0]
-    inv_dt = 1.0 / dt
-    relax = 1.0
-    last = np.inf
+        return
+    n_active = W
     for sweep in range(COULOMB_MAX_SWEEPS):
-        moved = 0.0
+        for l in range(W):
+            moved[l] = 0.0
         for e in range(ns):
             level = max(f_pull[e], f_comp[e])
             if level == 0.0:
                 continue
-            s = 0.0
+            for l in range(W):
+                acc[l] = 0.0
             for j in range(w_lo[e], w_hi[e]):
-                s += w[e, j] * f[j]
-            fe = _clip(f[e] + relax * ((free_rate[e] * inv_dt - s) * inv_w_diag[e]), -f_comp[e], f_pull[e])
-            moved = max(moved, abs(fe - f[e]) / level)
-            f[e] = fe
-        if moved <= COULOMB_TOLERANCE:
-            return sweep + 2
-        if moved > COULOMB_SLOW_RATIO * last:
-            relax = omega
-        last = moved
-    return COULOMB_MAX_SWEEPS + 1
+                wej, fj = w[e, j], f[j]
+                for l in range(W):
+                    acc[l] += wej * fj[l]
+            fe, ve = f[e], free_rate[e]
+            lo, hi, d = -f_comp[e], f_pull[e], inv_w_diag[e]
+            for l in range(W):
+                new = _clip(fe[l] + relax[l] * ((ve[l] * inv_dt - acc[l]) * d), lo, hi)
+                on = active[l] != 0.0
+                moved[l] = max(moved[l], abs(new - fe[l]) / level) if on else moved[l]
+                fe[l] = new if on else fe[l]
+        for l in range(W):
+            if active[l] == 0.0:
+                continue
+            if moved[l] <= COULOMB_TOLERANCE:
+                active[l] = 0.0
+                sweeps[l] = sweep + 2.0
+                n_active -= 1
+                continue
+            if moved[l] > COULOMB_SLOW_RATIO * last[l]:
+                relax[l] = COULOMB_RELAXATION
+            last[l] = moved[l]
+        if n_active == 0:
+            return
+    for l in range(W):
+        if active[l] != 0.0:
+            sweeps[l] = COULOMB_MAX_SWEEPS + 1.0
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=FAST)
+def coulomb_lane(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp):
+    """:func:`coulomb_block` for one member's elements: ``free_rate`` and ``f``
+    (ns,); returns the sweeps taken plus one."""
+    ns = f.shape[0]
+    pgs = np.empty((PGS_ROWS, 1))
+    out = np.empty((ns, 1))
+    coulomb_block(np.ascontiguousarray(free_rate).reshape((ns, 1)), out, dt, w, w_lo, w_hi, inv_w_diag,
+                  f_pull, f_comp, pgs, (0,))
+    f[:] = out[:, 0]
+    return int(pgs[PGS_SWEEPS, 0])
 
 
 # ----------------------------------------------------------- block scratch
@@ -320,8 +359,8 @@ class StageWork(NamedTuple):
     spring_N: np.ndarray        # (ns, W) suspension element extensions, then forces
     spring_rate: np.ndarray     # (ns, W) their extension rates
     friction_N: np.ndarray      # (ns, W) Coulomb friction forces of the step (coulomb_friction), held over its stages
-    lane_rate: np.ndarray       # (ns,) free element rates of the lane being solved
-    lane_friction: np.ndarray   # (ns,) its friction forces
+    free_rate: np.ndarray       # (ns, W) element rates at the end of the step without friction
+    pgs: np.ndarray             # (PGS_ROWS, W) per-lane scratch of coulomb_block
 
 
 def make_time_part(S, lanes):
@@ -344,7 +383,7 @@ def make_stage_work(S, lanes):
     return StageWork(np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros(nr), np.zeros(nr),
                      np.zeros((nw, lanes)), np.zeros((2, lanes)), np.zeros(nw, dtype=np.int64),
                      np.zeros((max(nq, 1), lanes)), np.zeros((ns, lanes)), np.zeros((ns, lanes)),
-                     np.zeros((ns, lanes)), np.zeros(ns), np.zeros(ns))
+                     np.zeros((ns, lanes)), np.zeros((ns, lanes)), np.zeros((PGS_ROWS, lanes)))
 
 
 make_time_part_jit = nb.njit(cache=True)(make_time_part)
@@ -815,7 +854,7 @@ def coulomb_friction(y, k1, dt, S, sw, lanes):
 
     Backward-Euler prediction: the element rates at the end of the step under
     every force but friction are ``v_free = B_s (q' + dt q''_1)``, with
-    ``q''_1`` the first stage's accelerations; :func:`coulomb_lane` finds
+    ``q''_1`` the first stage's accelerations; :func:`coulomb_block` finds
     the friction forces for which the rates ``v_free - dt W f`` obey
     Coulomb's law, and the step's stages hold them.  The friction cannot add
     a stiffness or damping that the step would have to resolve: the step is
@@ -828,18 +867,19 @@ def coulomb_friction(y, k1, dt, S, sw, lanes):
     W = lane_count(lanes, y.shape[1])
     bs_idx, bs_val, minv, minv_lo, minv_hi = V.bs_idx, V.bs_val, V.minv, V.minv_lo, V.minv_hi
     ns = bs_idx.shape[0]
-    free, fl, held, gen = sw.lane_rate, sw.lane_friction, sw.friction_N, sw.gen
-    for l in range(W):
-        for e in range(ns):
-            r = 0.0
-            for c in range(bs_idx.shape[1]):
-                k = ix(off_v + bs_idx[e, c])
-                r += bs_val[e, c] * (y[k, l] + dt * k1[k, l])
-            free[e] = r
-        coulomb_lane(free, fl, dt, V.spring_w, V.spring_w_lo, V.spring_w_hi, V.spring_w_inv_diag,
-                     V.spring_fpull, V.spring_fcomp)
-        for e in range(ns):
-            held[e, l] = fl[e]
+    free, held, gen = sw.free_rate, sw.friction_N, sw.gen
+    for e in range(ns):
+        fe = free[e]
+        for l in range(W):
+            fe[l] = 0.0
+        for c in range(bs_idx.shape[1]):
+            k = ix(off_v + bs_idx[e, c])
+            val = bs_val[e, c]
+            yk, kk = y[k], k1[k]
+            for l in range(W):
+                fe[l] += val * (yk[l] + dt * kk[l])
+    coulomb_block(free, held, dt, V.spring_w, V.spring_w_lo, V.spring_w_hi, V.spring_w_inv_diag,
+                  V.spring_fpull, V.spring_fcomp, sw.pgs, lanes)
     for i in range(nq):
         gi = gen[i]
         for l in range(W):

@@ -60,8 +60,8 @@ class ThreadWork(NamedTuple):
     The time parts and stage scratch are those of the CPU kernels
     (:class:`~vbi_env.coupling.kernels.TimePart`,
     :class:`~vbi_env.coupling.kernels.StageWork`) with B lanes; their
-    per-block fields (``any_on``, ``g``, ``g_sum``, ``wheels_on``,
-    ``lane_rate``, ``lane_friction``) get a trailing thread axis."""
+    per-block fields (``any_on``, ``g``, ``g_sum``, ``wheels_on``) get a
+    trailing thread axis."""
 
     tp0: TimePart
     tph: TimePart
@@ -104,11 +104,9 @@ def _time_parts(S, threads: int) -> TimePart:
 def _stage_work(S, threads: int) -> StageWork:
     nw = S.vehicle.wheel_xi.shape[0]
     nr = S.bridge.psi.shape[2]
-    ns = S.vehicle.bs_idx.shape[0]
     sw = make_stage_work(S, threads)
     return sw._replace(g=np.zeros((nr, threads)), g_sum=np.zeros((nr, threads)),
-                       wheels_on=np.zeros((nw, threads), np.int64), lane_rate=np.zeros((ns, threads)),
-                       lane_friction=np.zeros((ns, threads)))
+                       wheels_on=np.zeros((nw, threads), np.int64))
 
 
 def thread_work(S, n_state: int, n_effects: int, threads: int) -> ThreadWork:
@@ -138,7 +136,7 @@ def _stage_work_column(sw, i):
     return StageWork(sw.force_N[:, i:i + 1], sw.force0_N[:, i:i + 1], sw.g[:, i], sw.g_sum[:, i],
                      sw.ures_m[:, i:i + 1], sw.scratch[:, i:i + 1], sw.wheels_on[:, i], sw.gen[:, i:i + 1],
                      sw.spring_N[:, i:i + 1], sw.spring_rate[:, i:i + 1], sw.friction_N[:, i:i + 1],
-                     sw.lane_rate[:, i], sw.lane_friction[:, i])
+                     sw.free_rate[:, i:i + 1], sw.pgs[:, i:i + 1])
 
 
 @nb.njit(cache=True, error_model="numpy")
