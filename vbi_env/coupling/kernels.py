@@ -218,9 +218,43 @@ def _clip(x, lo, hi):
     return min(max(x, lo), hi)
 
 
-#: Rows of the sweeps' per-lane scratch (``StageWork.pgs``, (PGS_ROWS, W)).
-PGS_RELAX, PGS_LAST, PGS_MOVED, PGS_ACTIVE, PGS_SUM, PGS_SWEEPS = range(6)
-PGS_ROWS = 6
+#: Rows of the sweeps' per-lane scratch (``StageWork.pgs``, (PGS_ROWS, W)):
+#: relaxation factor, last sweep's and this sweep's largest move, still
+#: sweeping (1 / 0), sweeps taken, and four partial sums of ``(W f)_e``.
+PGS_RELAX, PGS_LAST, PGS_MOVED, PGS_ACTIVE, PGS_SWEEPS, PGS_SUM = range(6)
+PGS_ROWS = PGS_SUM + 4
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def _row_times_forces(w, e, lo, hi, f, pgs, W):
+    """``(W f)_e = sum_j w[e, j] f[j]`` over ``lo <= j < hi`` for every lane,
+    into ``pgs[PGS_SUM]``: four partial sums (j = lo + 4i + r into sum r, the
+    last columns into sum 0) added pairwise, so a lone member's sum is four
+    short chains of additions instead of one long one (the sweeps are
+    latency-bound there)."""
+    a0, a1, a2, a3 = pgs[PGS_SUM], pgs[PGS_SUM + 1], pgs[PGS_SUM + 2], pgs[PGS_SUM + 3]
+    for l in range(W):
+        a0[l] = 0.0
+        a1[l] = 0.0
+        a2[l] = 0.0
+        a3[l] = 0.0
+    j = lo
+    while j + 3 < hi:
+        w0, w1, w2, w3 = w[e, j], w[e, j + 1], w[e, j + 2], w[e, j + 3]
+        f0, f1, f2, f3 = f[j], f[j + 1], f[j + 2], f[j + 3]
+        for l in range(W):
+            a0[l] += w0 * f0[l]
+            a1[l] += w1 * f1[l]
+            a2[l] += w2 * f2[l]
+            a3[l] += w3 * f3[l]
+        j += 4
+    while j < hi:
+        wj, fj = w[e, j], f[j]
+        for l in range(W):
+            a0[l] += wj * fj[l]
+        j += 1
+    for l in range(W):
+        a0[l] = (a0[l] + a1[l]) + (a2[l] + a3[l])
 
 
 @step_kernel
@@ -282,12 +316,7 @@ def coulomb_block(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp, p
             level = max(f_pull[e], f_comp[e])
             if level == 0.0:
                 continue
-            for l in range(W):
-                acc[l] = 0.0
-            for j in range(w_lo[e], w_hi[e]):
-                wej, fj = w[e, j], f[j]
-                for l in range(W):
-                    acc[l] += wej * fj[l]
+            _row_times_forces(w, e, w_lo[e], w_hi[e], f, pgs, W)
             fe, ve = f[e], free_rate[e]
             lo, hi, d = -f_comp[e], f_pull[e], inv_w_diag[e]
             for l in range(W):
