@@ -31,8 +31,7 @@ def bump_scenario(friction, dt, height=0.02, v_reg=0.01):
 
 def solve(vt, free_rate, dt):
     f = np.zeros(free_rate.size)
-    sweeps = coulomb_lane(free_rate, f, dt, vt.spring_w, vt.spring_w_lo, vt.spring_w_hi, vt.spring_w_inv_diag,
-                          vt.spring_fpull, vt.spring_fcomp)
+    sweeps = coulomb_lane(free_rate, f, dt, vt)
     return f, sweeps
 
 
@@ -65,6 +64,64 @@ def test_coulomb_solve_is_the_unique_box_constrained_minimum(name, dt):
         stuck += inside.sum()
         slipping += (~inside).sum()
     assert stuck > 50 and slipping > 50                              # both regimes were exercised
+
+
+def _bvls(vt, free, dt):
+    """The box-constrained minimum of ``dt f.W f / 2 - f.v_free`` by scipy's bounded least squares."""
+    L = np.linalg.cholesky(vt.spring_w)
+    b = scipy.linalg.solve_triangular(L, free / dt, lower=True)
+    return lsq_linear(L.T, b, bounds=(-vt.spring_fcomp, vt.spring_fpull), tol=1e-14, method="bvls").x
+
+
+@pytest.mark.parametrize("dt", [0.0005, 0.002])
+def test_stuck_trucks_are_solved_exactly_without_sweeps(dt):
+    """Two trucks whose elements all stick (small free rates): the forces are
+    ``W^-1 v_free / dt`` to round-off (bounded least squares agrees), every
+    predicted rate is zero, and no Gauss-Seidel sweep is taken.  With one truck
+    pushed to slide, the other keeps its exact stuck forces and the sweeps
+    solve the first (bounded least squares agrees)."""
+    vt, _ = vehicle_tables([load_vehicle("scania-48t"), load_vehicle("goldhofer-106t")])
+    rng = np.random.default_rng(5)
+    scale = dt * np.diag(vt.spring_w) * vt.spring_fpull          # rate change of a level's force over dt
+    for _ in range(20):
+        free = rng.normal(size=vt.spring_w.shape[0]) * 0.05 * scale
+        f, sweeps = solve(vt, free, dt)
+        assert sweeps == 1
+        exact = np.linalg.solve(vt.spring_w, free / dt)
+        np.testing.assert_allclose(f, exact, rtol=1e-10, atol=1e-9 * vt.spring_fpull.max())
+        np.testing.assert_allclose(f, _bvls(vt, free, dt), atol=1e-6 * vt.spring_fpull.max())
+        np.testing.assert_allclose(free - dt * vt.spring_w @ f, 0.0, atol=1e-12 * scale.max())
+    lo, hi = vt.stuck_lo[-1], vt.stuck_hi[-1]                      # the Goldhofer's block
+    assert lo > 0 and hi == vt.spring_w.shape[0] and np.all(vt.stuck_ok == 1)
+    free = rng.normal(size=vt.spring_w.shape[0]) * 0.05 * scale
+    free[lo:] = rng.normal(size=hi - lo) * 3.0 * scale[lo:]
+    f, sweeps = solve(vt, free, dt)
+    assert sweeps > 1
+    np.testing.assert_allclose(f[:lo], np.linalg.solve(vt.spring_w[:lo, :lo], free[:lo] / dt), rtol=1e-10)
+    np.testing.assert_allclose(f, _bvls(vt, free, dt), atol=1e-6 * vt.spring_fpull.max())
+
+
+def test_stuck_systems_are_per_vehicle_and_skip_elements_without_friction():
+    """The stuck systems are the vehicles' blocks of ``W``, inverted on the
+    elements that have a friction level; a singular block is never tried."""
+    from vbi_env.coupling.system import stuck_systems
+
+    vt, _ = vehicle_tables([load_vehicle("scania-48t"), load_vehicle("goldhofer-106t")])
+    W = vt.spring_w
+    n1 = int(np.sum(vt.stuck_lo == 0))
+    assert n1 == 12 and np.all(vt.stuck_hi[:n1] == n1) and np.all(vt.stuck_lo[n1:] == n1)
+    np.testing.assert_allclose(vt.stuck_inv @ W, np.eye(W.shape[0]), atol=1e-9)
+    f_pull = vt.spring_fpull.copy()
+    f_comp = vt.spring_fcomp.copy()
+    f_pull[3] = f_comp[3] = 0.0                                   # element 3 without friction
+    st = stuck_systems(W, f_pull, f_comp)
+    keep = np.r_[0:3, 4:n1]
+    np.testing.assert_allclose(st.inv[np.ix_(keep, keep)], np.linalg.inv(W[np.ix_(keep, keep)]), rtol=1e-9)
+    assert np.all(st.inv[3] == 0.0) and np.all(st.inv[:, 3] == 0.0)
+    singular = W.copy()
+    singular[:n1, :n1] = np.outer(W[0, :n1], W[0, :n1])            # rank one: not solvable stuck
+    st = stuck_systems(singular, vt.spring_fpull, vt.spring_fcomp)
+    assert np.all(st.ok[:n1] == 0) and np.all(st.ok[n1:] == 1)
 
 
 def test_one_element_is_solved_in_closed_form_with_its_two_levels():

@@ -100,8 +100,7 @@ def coulomb_friction_N(V, free_rate_mps: np.ndarray, dt_s: float) -> np.ndarray:
     f = np.zeros_like(free_rate_mps)
     free = np.ascontiguousarray(free_rate_mps)
     for h in range(free.shape[0]):
-        coulomb_lane(free[h], f[h], dt_s, V.spring_w, V.spring_w_lo, V.spring_w_hi, V.spring_w_inv_diag,
-                     V.spring_fpull, V.spring_fcomp)
+        coulomb_lane(free[h], f[h], dt_s, V)
     return f
 
 

@@ -232,6 +232,22 @@ def _row_times_forces(w, e, lo, hi, f, pgs, W):
     last columns into sum 0) added pairwise, so a lone member's sum is four
     short chains of additions instead of one long one (the sweeps are
     latency-bound there)."""
+    if W == 1:
+        # a lone member sums in registers (partial sums kept in the arrays would
+        # chain through memory); same terms in the same order as a block's
+        s0 = s1 = s2 = s3 = 0.0
+        j = lo
+        while j + 3 < hi:
+            s0 += w[e, j] * f[j, 0]
+            s1 += w[e, j + 1] * f[j + 1, 0]
+            s2 += w[e, j + 2] * f[j + 2, 0]
+            s3 += w[e, j + 3] * f[j + 3, 0]
+            j += 4
+        while j < hi:
+            s0 += w[e, j] * f[j, 0]
+            j += 1
+        pgs[PGS_SUM, 0] = (s0 + s1) + (s2 + s3)
+        return
     a0, a1, a2, a3 = pgs[PGS_SUM], pgs[PGS_SUM + 1], pgs[PGS_SUM + 2], pgs[PGS_SUM + 3]
     for l in range(W):
         a0[l] = 0.0
@@ -258,7 +274,7 @@ def _row_times_forces(w, e, lo, hi, f, pgs, W):
 
 
 @step_kernel
-def coulomb_block(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp, pgs, lanes):
+def coulomb_block(free_rate, f, dt, V, trial, fixed, pgs, lanes):
     """Implicit Coulomb friction of a block's suspension elements in one step.
 
     Finds, for every lane, the friction forces ``f`` (ns, W; N, tension
@@ -273,55 +289,68 @@ def coulomb_block(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp, p
 
     These are the optimality conditions of the strictly convex problem
     ``min dt f.W f / 2 - f.free_rate`` on the box ``[-F_comp, F_pull]``, so
-    the solution exists and is unique; projected Gauss-Seidel on ``W`` finds
-    it (exact after one update for a single element:
-    ``f = clip(free_rate / (dt W_ee), -F_comp, F_pull)``).  Every element then
-    dissipates: ``f_e v_e >= 0``.  ``w_lo, w_hi`` (ns,) bound the non-zero
-    columns of each row of ``W`` (it is block-diagonal by vehicle),
-    ``inv_w_diag = 1 / W_ee``.
+    the solution exists and is unique.  Every element then dissipates:
+    ``f_e v_e >= 0``.  ``V`` is the :class:`~vbi_env.coupling.system.VehicleTables`.
 
-    Each lane starts from the one-element solutions and sweeps until no force
-    moved by more than :data:`COULOMB_TOLERANCE` of its level (at most
-    :data:`COULOMB_MAX_SWEEPS` sweeps), over-relaxed by
-    :data:`COULOMB_RELAXATION` from its first sweep that moved more than
-    :data:`COULOMB_SLOW_RATIO` of the one before; a lane that has converged
-    keeps its forces while the others sweep on.  The sweeps run over the
-    lanes side by side, and a lane's arithmetic depends on its own values
-    only, so its forces are bit-identical alone or in any block.  ``pgs``
-    (:data:`PGS_ROWS`, W) is scratch; its row :data:`PGS_SWEEPS` returns each
-    lane's sweeps plus one.
+    1. Every lane starts from the one-element solutions
+       ``clip(free_rate / (dt W_ee), -F_comp, F_pull)``.
+    2. A vehicle (a coupled block of ``W``) whose one-element solutions all
+       lie strictly inside their boxes is tried with every element stuck,
+       ``f = W^-1 free_rate / dt`` on its friction elements
+       (:func:`_try_stuck`); where those forces lie strictly inside their
+       boxes too, they are the solution (``v = 0``) and the vehicle is done.
+       On a smooth road the trucks are stuck in most steps.
+    3. The rest sweeps by projected Gauss-Seidel until no force moved by more
+       than :data:`COULOMB_TOLERANCE` of its level (at most
+       :data:`COULOMB_MAX_SWEEPS` sweeps), over-relaxed by
+       :data:`COULOMB_RELAXATION` from a lane's first sweep that moved more
+       than :data:`COULOMB_SLOW_RATIO` of the one before; a lane that has
+       converged keeps its forces while the others sweep on.
+
+    The lanes run side by side, and a lane's arithmetic depends on its own
+    values only, so its forces are bit-identical alone or in any block.
+    ``trial``, ``fixed`` (ns, W) and ``pgs`` (:data:`PGS_ROWS`, W) are
+    scratch; ``pgs[PGS_SWEEPS]`` returns each lane's sweeps plus one (1: no
+    sweep was needed).
     """
     ns = f.shape[0]
     W = lane_count(lanes, f.shape[1])
     inv_dt = 1.0 / dt
+    f_pull, f_comp, inv_w_diag = V.spring_fpull, V.spring_fcomp, V.spring_w_inv_diag
     relax, last, moved, active, acc, sweeps = (pgs[PGS_RELAX], pgs[PGS_LAST], pgs[PGS_MOVED], pgs[PGS_ACTIVE],
                                                pgs[PGS_SUM], pgs[PGS_SWEEPS])
     for e in range(ns):
-        fe, ve = f[e], free_rate[e]
+        fe, ve, xe = f[e], free_rate[e], fixed[e]
         lo, hi, d = -f_comp[e], f_pull[e], inv_w_diag[e]
         for l in range(W):
             fe[l] = _clip(ve[l] * inv_dt * d, lo, hi)
+            xe[l] = 0.0
     for l in range(W):
         sweeps[l] = 1.0
-        relax[l] = 1.0
-        last[l] = np.inf
         active[l] = 1.0
     if ns < 2:
         return
-    n_active = W
+    _try_stuck(free_rate, f, inv_dt, V, trial, fixed, pgs, W)
+    n_active = 0
+    for l in range(W):
+        relax[l] = 1.0
+        last[l] = np.inf
+        n_active += 1 if active[l] != 0.0 else 0
+    if n_active == 0:
+        return
     for sweep in range(COULOMB_MAX_SWEEPS):
         for l in range(W):
             moved[l] = 0.0
         for e in range(ns):
             level = max(f_pull[e], f_comp[e])
-            if level == 0.0:
+            fe, ve, xe = f[e], free_rate[e], fixed[e]
+            if level == 0.0 or _all_set(xe, W):
                 continue
-            _row_times_forces(w, e, w_lo[e], w_hi[e], f, pgs, W)
-            fe, ve = f[e], free_rate[e]
+            _row_times_forces(V.spring_w, e, V.spring_w_lo[e], V.spring_w_hi[e], f, pgs, W)
             lo, hi, d = -f_comp[e], f_pull[e], inv_w_diag[e]
             for l in range(W):
                 new = _clip(fe[l] + relax[l] * ((ve[l] * inv_dt - acc[l]) * d), lo, hi)
-                on = active[l] != 0.0
+                on = active[l] != 0.0 and xe[l] == 0.0
                 moved[l] = max(moved[l], abs(new - fe[l]) / level) if on else moved[l]
                 fe[l] = new if on else fe[l]
         for l in range(W):
@@ -342,15 +371,93 @@ def coulomb_block(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp, p
             sweeps[l] = COULOMB_MAX_SWEEPS + 1.0
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def _all_set(flags, W):
+    """True if ``flags[l] != 0`` for every lane."""
+    for l in range(W):
+        if flags[l] == 0.0:
+            return False
+    return True
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def _inside(x, lo, hi):
+    """1.0 if ``lo < x < hi``, else 0.0."""
+    return 1.0 if (x > lo and x < hi) else 0.0
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+def _try_stuck(free_rate, f, inv_dt, V, trial, fixed, pgs, W):
+    """Step 2 of :func:`coulomb_block`: per vehicle block ``[stuck_lo,
+    stuck_hi)`` whose one-element forces ``f`` all lie strictly inside their
+    boxes, the forces with every friction element stuck,
+    ``trial = stuck_inv free_rate / dt``; where they all lie strictly inside
+    too, they replace ``f`` and the block's ``fixed`` become 1.  A lane whose
+    every friction element is fixed leaves the sweeps (``pgs[PGS_ACTIVE] = 0``)."""
+    ns = f.shape[0]
+    f_pull, f_comp, inv_w_diag = V.spring_fpull, V.spring_fcomp, V.spring_w_inv_diag
+    try_, ok, left = pgs[PGS_MOVED], pgs[PGS_LAST], pgs[PGS_SUM + 1]
+    for l in range(W):
+        left[l] = 0.0
+    b = 0
+    while b < ns:
+        b_hi = V.stuck_hi[b]
+        for l in range(W):
+            try_[l] = 1.0 if V.stuck_ok[b] != 0 else 0.0
+        n_try = 0.0
+        for e in range(b, b_hi):
+            if max(f_pull[e], f_comp[e]) > 0.0 and inv_w_diag[e] > 0.0:
+                fe = f[e]
+                lo, hi = -f_comp[e], f_pull[e]
+                for l in range(W):
+                    try_[l] = try_[l] * _inside(fe[l], lo, hi)
+        for l in range(W):
+            n_try += try_[l]
+        if n_try > 0.0:
+            for l in range(W):
+                ok[l] = try_[l]
+            for e in range(b, b_hi):
+                if V.stuck_inv[e, e] == 0.0:            # not a friction element of the block
+                    continue
+                te = trial[e]
+                for l in range(W):
+                    te[l] = 0.0
+                for j in range(b, b_hi):
+                    cj, vj = V.stuck_inv[e, j], free_rate[j]
+                    for l in range(W):
+                        te[l] += cj * vj[l]
+                lo, hi = -f_comp[e], f_pull[e]
+                for l in range(W):
+                    te[l] = te[l] * inv_dt
+                    ok[l] = ok[l] * _inside(te[l], lo, hi)
+            for e in range(b, b_hi):
+                if V.stuck_inv[e, e] == 0.0:
+                    continue
+                fe, te, xe = f[e], trial[e], fixed[e]
+                for l in range(W):
+                    fe[l] = te[l] if ok[l] != 0.0 else fe[l]
+                    xe[l] = ok[l]
+        for e in range(b, b_hi):
+            if max(f_pull[e], f_comp[e]) > 0.0:
+                xe = fixed[e]
+                for l in range(W):
+                    left[l] += 1.0 - xe[l]
+        b = b_hi
+    for l in range(W):
+        if left[l] == 0.0:
+            pgs[PGS_ACTIVE, l] = 0.0
+
+
 @nb.njit(cache=True, error_model="numpy", fastmath=FAST)
-def coulomb_lane(free_rate, f, dt, w, w_lo, w_hi, inv_w_diag, f_pull, f_comp):
-    """:func:`coulomb_block` for one member's elements: ``free_rate`` and ``f``
+def coulomb_lane(free_rate, f, dt, V):
+    """:func:`coulomb_block` for one member's elements (``V`` its
+    :class:`~vbi_env.coupling.system.VehicleTables`): ``free_rate`` and ``f``
     (ns,); returns the sweeps taken plus one."""
     ns = f.shape[0]
     pgs = np.empty((PGS_ROWS, 1))
     out = np.empty((ns, 1))
-    coulomb_block(np.ascontiguousarray(free_rate).reshape((ns, 1)), out, dt, w, w_lo, w_hi, inv_w_diag,
-                  f_pull, f_comp, pgs, (0,))
+    coulomb_block(np.ascontiguousarray(free_rate).reshape((ns, 1)), out, dt, V, np.empty((ns, 1)),
+                  np.empty((ns, 1)), pgs, (0,))
     f[:] = out[:, 0]
     return int(pgs[PGS_SWEEPS, 0])
 
@@ -389,6 +496,8 @@ class StageWork(NamedTuple):
     spring_rate: np.ndarray     # (ns, W) their extension rates
     friction_N: np.ndarray      # (ns, W) Coulomb friction forces of the step (coulomb_friction), held over its stages
     free_rate: np.ndarray       # (ns, W) element rates at the end of the step without friction
+    stuck_N: np.ndarray         # (ns, W) scratch of coulomb_block: the forces with every element stuck
+    fixed: np.ndarray           # (ns, W) scratch of coulomb_block: 1 where those were the solution
     pgs: np.ndarray             # (PGS_ROWS, W) per-lane scratch of coulomb_block
 
 
@@ -412,7 +521,8 @@ def make_stage_work(S, lanes):
     return StageWork(np.zeros((nw, lanes)), np.zeros((nw, lanes)), np.zeros(nr), np.zeros(nr),
                      np.zeros((nw, lanes)), np.zeros((2, lanes)), np.zeros(nw, dtype=np.int64),
                      np.zeros((max(nq, 1), lanes)), np.zeros((ns, lanes)), np.zeros((ns, lanes)),
-                     np.zeros((ns, lanes)), np.zeros((ns, lanes)), np.zeros((PGS_ROWS, lanes)))
+                     np.zeros((ns, lanes)), np.zeros((ns, lanes)), np.zeros((ns, lanes)), np.zeros((ns, lanes)),
+                     np.zeros((PGS_ROWS, lanes)))
 
 
 make_time_part_jit = nb.njit(cache=True)(make_time_part)
@@ -907,8 +1017,7 @@ def coulomb_friction(y, k1, dt, S, sw, lanes):
             yk, kk = y[k], k1[k]
             for l in range(W):
                 fe[l] += val * (yk[l] + dt * kk[l])
-    coulomb_block(free, held, dt, V.spring_w, V.spring_w_lo, V.spring_w_hi, V.spring_w_inv_diag,
-                  V.spring_fpull, V.spring_fcomp, sw.pgs, lanes)
+    coulomb_block(free, held, dt, V, sw.stuck_N, sw.fixed, sw.pgs, lanes)
     for i in range(nq):
         gi = gen[i]
         for l in range(W):

@@ -136,7 +136,7 @@ def _stage_work_column(sw, i):
     return StageWork(sw.force_N[:, i:i + 1], sw.force0_N[:, i:i + 1], sw.g[:, i], sw.g_sum[:, i],
                      sw.ures_m[:, i:i + 1], sw.scratch[:, i:i + 1], sw.wheels_on[:, i], sw.gen[:, i:i + 1],
                      sw.spring_N[:, i:i + 1], sw.spring_rate[:, i:i + 1], sw.friction_N[:, i:i + 1],
-                     sw.free_rate[:, i:i + 1], sw.pgs[:, i:i + 1])
+                     sw.free_rate[:, i:i + 1], sw.stuck_N[:, i:i + 1], sw.fixed[:, i:i + 1], sw.pgs[:, i:i + 1])
 
 
 @nb.njit(cache=True, error_model="numpy")
