@@ -8,7 +8,7 @@ import scipy.linalg
 from scipy.optimize import lsq_linear
 
 import vbi_env
-from vbi_env.coupling.kernels import COULOMB_MAX_SWEEPS, LANES, coulomb_lane
+from vbi_env.coupling.kernels import COULOMB_MAX_SWEEPS, COULOMB_TOLERANCE, LANES, coulomb_lane
 from vbi_env.coupling.system import vehicle_tables
 from vbi_env.errors import ScenarioError
 from vbi_env.road.profiles import SmoothRoad
@@ -58,9 +58,10 @@ def test_coulomb_solve_is_the_unique_box_constrained_minimum(name, dt):
         scale = dt * np.diag(vt.spring_w) * vt.spring_fpull          # rate change of a level's force over dt
         at_pull, at_comp = np.isclose(f, vt.spring_fpull), np.isclose(f, -vt.spring_fcomp)
         inside = ~(at_pull | at_comp)
-        assert np.all(v[at_pull] >= -1e-8 * scale[at_pull]) and np.all(v[at_comp] <= 1e-8 * scale[at_comp])
-        assert np.all(np.abs(v[inside]) <= 1e-8 * scale[inside])
-        assert np.all(f * v >= -1e-8 * scale * vt.spring_fpull)      # every element dissipates
+        tol = 10 * COULOMB_TOLERANCE                                 # the sweeps stop within their tolerance
+        assert np.all(v[at_pull] >= -tol * scale[at_pull]) and np.all(v[at_comp] <= tol * scale[at_comp])
+        assert np.all(np.abs(v[inside]) <= tol * scale[inside])
+        assert np.all(f * v >= -tol * scale * vt.spring_fpull)       # every element dissipates
         stuck += inside.sum()
         slipping += (~inside).sum()
     assert stuck > 50 and slipping > 50                              # both regimes were exercised

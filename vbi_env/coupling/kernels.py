@@ -183,7 +183,9 @@ FRICTION_LAWS = {"none": FRICTION_NONE, "smooth": FRICTION_SMOOTH, "coulomb": FR
 #: shrinks the error of the sticking elements' forces by about half on the
 #: trucks (the spectral radius of Gauss-Seidel on their ``W`` with every
 #: element stuck is 0.50); sliding elements settle at their level at once.
-COULOMB_TOLERANCE = 1e-9
+#: At 1e-7 of a 4 kN level (0.4 mN) the effects are within 1e-9 of the exact
+#: solve's; 1e-9 took 20 % more sweeps on the plate bench.
+COULOMB_TOLERANCE = 1e-7
 COULOMB_MAX_SWEEPS = 60
 #: Over-relaxation of the sweeps (projected SOR), switched on from the first
 #: sweep whose largest move exceeds :data:`COULOMB_SLOW_RATIO` of the
