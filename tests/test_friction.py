@@ -92,7 +92,7 @@ def test_stuck_trucks_are_solved_exactly_without_sweeps(dt):
         np.testing.assert_allclose(f, exact, rtol=1e-10, atol=1e-9 * vt.spring_fpull.max())
         np.testing.assert_allclose(f, _bvls(vt, free, dt), atol=1e-6 * vt.spring_fpull.max())
         np.testing.assert_allclose(free - dt * vt.spring_w @ f, 0.0, atol=1e-12 * scale.max())
-    lo, hi = vt.stuck_lo[-1], vt.stuck_hi[-1]                      # the Goldhofer's block
+    lo, hi = vt.stuck_hi[0], vt.stuck_hi[-1]                       # the Goldhofer's block (after the Scania's)
     assert lo > 0 and hi == vt.spring_w.shape[0] and np.all(vt.stuck_ok == 1)
     free = rng.normal(size=vt.spring_w.shape[0]) * 0.05 * scale
     free[lo:] = rng.normal(size=hi - lo) * 3.0 * scale[lo:]
@@ -109,8 +109,8 @@ def test_stuck_systems_are_per_vehicle_and_skip_elements_without_friction():
 
     vt, _ = vehicle_tables([load_vehicle("scania-48t"), load_vehicle("goldhofer-106t")])
     W = vt.spring_w
-    n1 = int(np.sum(vt.stuck_lo == 0))
-    assert n1 == 12 and np.all(vt.stuck_hi[:n1] == n1) and np.all(vt.stuck_lo[n1:] == n1)
+    n1 = int(vt.stuck_hi[0])
+    assert n1 == 12 and np.all(vt.stuck_hi[:n1] == n1) and np.all(vt.stuck_hi[n1:] == W.shape[0])
     np.testing.assert_allclose(vt.stuck_inv @ W, np.eye(W.shape[0]), atol=1e-9)
     f_pull = vt.spring_fpull.copy()
     f_comp = vt.spring_fcomp.copy()

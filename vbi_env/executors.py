@@ -248,13 +248,14 @@ def make_executor(kind: str = "inprocess", workers: int | None = None, *, batch_
     (in-process only): the batches integrate on the GPU."""
     from .errors import ScenarioError
 
-    in_process = kind is None and not (workers and int(workers) > 1)
-    kind = "process" if kind is None and not in_process else kind
-    kind = "inprocess" if kind is None else str(kind).lower().replace("-", "").replace("_", "")
-    if backend != "cpu" and kind not in ("inprocess", "local", "batched"):
+    if kind is None:
+        kind = "process" if workers and int(workers) > 1 else "inprocess"
+    kind = str(kind).lower().replace("-", "").replace("_", "")
+    in_process = kind in ("inprocess", "local", "batched")
+    if backend != "cpu" and not in_process:
         raise ScenarioError(f"backend {backend!r} runs its batches in this process: leave out --executor and "
                             "--workers")
-    if kind in ("inprocess", "local", "batched"):
+    if in_process:
         return InProcessExecutor(batch_size=batch_size, backend=backend)
     if kind in ("process", "processes"):
         return ProcessExecutor(workers=workers, chunk_size=chunk_size, **kwargs)

@@ -194,10 +194,11 @@ COULOMB_MAX_SWEEPS = 60
 #: ``omega - 1``); with every element stuck, Gauss-Seidel's spectral radius
 #: 0.50 puts the best factor at ``2 / (1 + sqrt(1 - 0.50)) = 1.17``.  1.2
 #: measured on the two trucks' ``W`` with every element stuck: 17 sweeps
-#: instead of 28 (a fixed 1.3 takes 20, 1.5 more than Gauss-Seidel); per step
-#: 8.3 instead of 13.7 on the two-truck beam (smooth road, mostly stuck) and
-#: 6.9 instead of 7.1 on the plate bench (rough road), every effect's maximum
-#: the same to 3e-11.  Any factor in (0, 2) converges to the same unique solution.
+#: instead of 28 (a fixed 1.3 takes 20, 1.5 more than Gauss-Seidel); with
+#: the sweeps alone (no stuck solve) to a tolerance of 1e-9, per step 8.3
+#: instead of 13.7 on the two-truck beam (smooth road, mostly stuck) and 6.9
+#: instead of 7.1 on the plate bench (rough road), every effect's maximum the
+#: same to 3e-11.  Any factor in (0, 2) converges to the same unique solution.
 COULOMB_RELAXATION = 1.2
 COULOMB_SLOW_RATIO = 0.3
 
@@ -390,14 +391,14 @@ def _inside(x, lo, hi):
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 def _try_stuck(free_rate, f, inv_dt, V, trial, fixed, pgs, W):
-    """Step 2 of :func:`coulomb_block`: per vehicle block ``[stuck_lo,
-    stuck_hi)`` whose one-element forces ``f`` all lie strictly inside their
+    """Step 2 of :func:`coulomb_block`: per vehicle block (``b`` to
+    ``stuck_hi[b]``) whose one-element forces ``f`` all lie strictly inside their
     boxes, the forces with every friction element stuck,
     ``trial = stuck_inv free_rate / dt``; where they all lie strictly inside
     too, they replace ``f`` and the block's ``fixed`` become 1.  A lane whose
     every friction element is fixed leaves the sweeps (``pgs[PGS_ACTIVE] = 0``)."""
     ns = f.shape[0]
-    f_pull, f_comp, inv_w_diag = V.spring_fpull, V.spring_fcomp, V.spring_w_inv_diag
+    f_pull, f_comp = V.spring_fpull, V.spring_fcomp
     try_, ok, left = pgs[PGS_MOVED], pgs[PGS_LAST], pgs[PGS_SUM + 1]
     for l in range(W):
         left[l] = 0.0
@@ -408,7 +409,7 @@ def _try_stuck(free_rate, f, inv_dt, V, trial, fixed, pgs, W):
             try_[l] = 1.0 if V.stuck_ok[b] != 0 else 0.0
         n_try = 0.0
         for e in range(b, b_hi):
-            if max(f_pull[e], f_comp[e]) > 0.0 and inv_w_diag[e] > 0.0:
+            if V.stuck_inv[e, e] != 0.0:                # a friction element of a solvable block
                 fe = f[e]
                 lo, hi = -f_comp[e], f_pull[e]
                 for l in range(W):
@@ -419,7 +420,7 @@ def _try_stuck(free_rate, f, inv_dt, V, trial, fixed, pgs, W):
             for l in range(W):
                 ok[l] = try_[l]
             for e in range(b, b_hi):
-                if V.stuck_inv[e, e] == 0.0:            # not a friction element of the block
+                if V.stuck_inv[e, e] == 0.0:
                     continue
                 te = trial[e]
                 for l in range(W):

@@ -41,8 +41,7 @@ class VehicleTables(NamedTuple):
     spring_w_lo: np.ndarray     # (ns,) int: row e of spring_w is zero outside columns spring_w_lo[e]:spring_w_hi[e]
     spring_w_hi: np.ndarray     # (ns,)
     spring_w_inv_diag: np.ndarray  # (ns,) kg, 1 / W_ee (0 for an element that moves no mass)
-    stuck_lo: np.ndarray        # (ns,) int: the coupled block [stuck_lo, stuck_hi) of W holding element e
-    stuck_hi: np.ndarray        # (ns,) int
+    stuck_hi: np.ndarray        # (ns,) int: end of the coupled block of W holding element e (blocks are contiguous)
     stuck_ok: np.ndarray        # (ns,) int: 1 if that block's every-element-stuck system is solvable
     stuck_inv: np.ndarray       # (ns, ns) kg: per block, W^-1 on its friction elements (0 elsewhere)
     bw_idx: np.ndarray          # (nw, c) sparse rows of B_w (wheel-centre heave)
@@ -240,9 +239,8 @@ def _nonzero_span(A: np.ndarray):
 
 class StuckSystems(NamedTuple):
     """The every-element-stuck friction systems of the coupled blocks of ``W``
-    (fields as in :class:`VehicleTables`)."""
+    (fields as ``stuck_*`` in :class:`VehicleTables`)."""
 
-    lo: np.ndarray
     hi: np.ndarray
     ok: np.ndarray
     inv: np.ndarray
@@ -261,7 +259,6 @@ def stuck_systems(spring_w: np.ndarray, f_pull_N: np.ndarray, f_comp_N: np.ndarr
     system is singular or worse conditioned than ``STUCK_CONDITION_MAX`` get
     ``ok = 0``."""
     ns = spring_w.shape[0]
-    lo = np.zeros(ns, dtype=np.int64)
     hi = np.zeros(ns, dtype=np.int64)
     ok = np.zeros(ns, dtype=np.int64)
     inv = np.zeros((ns, ns))
@@ -271,7 +268,7 @@ def stuck_systems(spring_w: np.ndarray, f_pull_N: np.ndarray, f_comp_N: np.ndarr
         end = e + 1
         while end < ns and coupled[e:end, end:].any():           # grow the block while rows reach past it
             end = int(max(end, np.flatnonzero(coupled[e:end].any(axis=0))[-1] + 1))
-        lo[e:end], hi[e:end] = e, end
+        hi[e:end] = end
         idx = np.arange(e, end)
         idx = idx[(np.maximum(f_pull_N[idx], f_comp_N[idx]) > 0.0) & (np.diag(spring_w)[idx] > 0.0)]
         if idx.size:
@@ -280,7 +277,7 @@ def stuck_systems(spring_w: np.ndarray, f_pull_N: np.ndarray, f_comp_N: np.ndarr
                 inv[np.ix_(idx, idx)] = np.linalg.inv(sub)
                 ok[e:end] = 1
         e = end
-    return StuckSystems(lo, hi, ok, inv)
+    return StuckSystems(hi, ok, inv)
 
 
 def combine_vehicles(vehicles: list[VehicleModel]):
@@ -679,7 +676,7 @@ def vehicle_tables(vehicles: list[VehicleModel]) -> tuple[VehicleTables, dict]:
         minv=minv, minv_lo=lo, minv_hi=hi, bs_idx=bs_idx, bs_val=bs_val,
         spring_k=V["spring_k"], spring_c=V["spring_c"], spring_fpull=V["spring_fpull"],
         spring_fcomp=V["spring_fcomp"], spring_w=spring_w, spring_w_lo=w_lo, spring_w_hi=w_hi,
-        spring_w_inv_diag=w_inv_diag, stuck_lo=stuck.lo, stuck_hi=stuck.hi, stuck_ok=stuck.ok,
+        spring_w_inv_diag=w_inv_diag, stuck_hi=stuck.hi, stuck_ok=stuck.ok,
         stuck_inv=stuck.inv, bw_idx=bw_idx, bw_val=bw_val,
         tyre_k=V["tyre_k"], tyre_c=V["tyre_c"], static_load=V["static_load"],
         wheel_xi=V["wheel_xi"], wheel_vehicle=V["wheel_vehicle"], long_gen=long_gen,
