@@ -18,6 +18,13 @@ def test_bench_quick_json_keys():
     for key in BENCH_KEYS:
         assert isinstance(out[key], float) and math.isfinite(out[key]) and out[key] >= 0.0, (key, out[key])
     assert [r["batch_size"] for r in out["batch"]] == [1, 4]
+    # the same crossing at the package defaults: Coulomb friction, the step chosen for rtol 1e-3, and
+    # an error against dt / 2 (the quick run's converged run) that the chosen step keeps within rtol
+    d = out["default_law"]["plate"]
+    assert d["friction"] == "coulomb" and d["rtol"] == 1e-3 and d["batch_size"] == 4
+    assert 0.5e-3 <= d["dt_s"] <= 2e-3 and d["converged_dt_s"] == d["dt_s"] / 2
+    assert 0.0 < max(d["daf_error"], d["peak_error"]) <= d["rtol"]
+    assert d["crossings_per_s"] > 0.0 and d["single_crossing_s"] > 0.0
 
 
 def test_bench_bad_scenario_exit_2():

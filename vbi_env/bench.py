@@ -19,6 +19,11 @@ whole crossing + 1 s free vibration; default the packaged ``asvej_bench``, the p
   (a dense matmul timed in the same run); ``useful_flops_per_member_step`` /
   ``useful_gflops_best`` - the work the members need (:func:`useful_flops`).
 
+* ``default_law`` - the same crossings (plate, and the beam in a full run) at
+  the package defaults, the accuracy-chosen step and Coulomb friction
+  (:func:`default_law_case`): the step, a single crossing, batch-64 throughput
+  and the error against a run converged in dt.
+
 Optionally (``workers``) the throughput of local worker processes
 (:class:`vbi_env.executors.ProcessExecutor`) on the largest batch.
 
@@ -284,6 +289,52 @@ def _beam_case(path, sizes, quiet: bool) -> dict:
             "batch64_member_cost_ratio": _scaling(rows)}
 
 
+#: The package defaults that the benchmark's scenarios fix otherwise (``dt`` = 1 ms, the tanh law).
+DEFAULT_LAW = {"solver.dt": "auto", "solver.friction": "coulomb"}
+#: Batch size of the default-law throughput, and the step divisor of its converged run.
+DEFAULT_LAW_BATCH, DEFAULT_LAW_CONVERGED = 64, 8
+
+
+def default_law_case(path, overrides=None, *, batch_size: int = DEFAULT_LAW_BATCH,
+                     converged_divisor: int = DEFAULT_LAW_CONVERGED, repeats: int = 3, quiet: bool = False) -> dict:
+    """The benchmark crossing at the package defaults (:data:`DEFAULT_LAW`: the
+    accuracy-chosen step at the default ``solver.rtol``, Coulomb friction), where
+    the benchmark itself fixes ``dt`` = 1 ms and the tanh law.
+
+    Returns ``{friction, rtol, dt_s, dt_limited_by, single_crossing_s (bridge
+    prebuilt, best of repeats), batch_size, crossings_per_s, converged_dt_s,
+    daf_error, peak_error}``: the errors are the largest relative DAF and peak
+    errors over the effects against the same law at ``dt_s / converged_divisor``,
+    so the throughput is read at a measured accuracy.
+    """
+    from .bridge import build_bridge
+    from .scenario import load_scenario, with_overrides
+    from .simulation import simulate, simulate_batch
+
+    sc = load_scenario(path, {**dict(overrides or {}), **DEFAULT_LAW})
+    bridge = build_bridge(sc.bridge, sc.base_dir)
+    simulate(sc, record_history=False, bridge=bridge)                  # warm: kernels, tables
+    one = _single(sc, bridge, repeats)
+    members = batch_members(sc, batch_size, seed=batch_size)
+    bridges: dict = {}
+    simulate_batch(members[:2], bridges=bridges)
+    t0 = time.perf_counter()
+    simulate_batch(members, bridges=bridges)
+    wall = time.perf_counter() - t0
+    conv_dt = sc.dt_s / converged_divisor
+    converged = simulate(with_overrides(sc, {"solver.dt": conv_dt}), record_history=False, bridge=bridge)
+    daf_error, peak_error = _errors(one["result"].effects, converged.effects)
+    out = {"friction": sc.friction, "rtol": sc.step.rtol, "dt_s": sc.dt_s, "dt_limited_by": sc.step.limited_by,
+           "single_crossing_s": one["single_crossing_s"], "batch_size": batch_size,
+           "crossings_per_s": batch_size / wall, "converged_dt_s": conv_dt,
+           "daf_error": daf_error, "peak_error": peak_error}
+    _log(f"bench: {sc.name} at the defaults ({sc.friction} friction, dt {sc.dt_s * 1e3:.3g} ms: "
+         f"{sc.step.limited_by}): single {out['single_crossing_s'] * 1e3:.1f} ms, batch {batch_size} "
+         f"{out['crossings_per_s']:.1f} crossings/s, error {max(daf_error, peak_error):.1e} against dt / "
+         f"{converged_divisor}", quiet)
+    return out
+
+
 def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False, batch_sizes=None,
               repeats: int | None = None, reference: bool = True, rtol: float | None = None,
               workers: int | None = None, quiet: bool = False, overrides: dict | None = None,
@@ -344,10 +395,13 @@ def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False,
     ref = (_reference(system, _dafs(res.effects), single_s, rtol, reference_steps, quiet) if reference
            else {"reference_s": None, "reference_nfev": None, "speedup_vs_reference": None, "reference_steps": None,
                  "daf_rel_diff_vs_reference": None})
+    default_kw = dict(batch_size=4, converged_divisor=2, repeats=1) if quick else {}
+    default_law = {"plate": default_law_case(path, overrides, quiet=quiet, **default_kw)}
     beam_case = None
     if beam and not quick:
         beam_path = scenario_path(BEAM_SCENARIO)
         beam_case = _beam_case(beam_path, sizes, quiet)
+        default_law["beam"] = default_law_case(beam_path, quiet=quiet)
 
     out = {
         "scenario": str(path), "scenario_name": sc.name, "quick": bool(quick),
@@ -365,6 +419,7 @@ def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False,
             ref["reference_s"] / (breakdown["integrate_s"] * ref["reference_steps"] / n_steps))
         if ref["reference_s"] else None,
         "daf_max": res.daf_max, "bridge_build_s": bridge_s, "warmup_s": warmup_s, "beam": beam_case,
+        "default_law": default_law,
         "numba_threads": int(numba.get_num_threads()), "cpu_count": os.cpu_count(),
         "targets": TARGETS, "total_wall_s": time.perf_counter() - t_all,
     }
@@ -447,12 +502,18 @@ def print_bench(out: dict, file=sys.stdout) -> None:
               f"{T['beam_cold_crossing_s'] * 1e3:g} ms: {flag('beam_cold_crossing_s')}); "
               f"{bm['crossings_per_s']:.1f} crossings/s batched (target >= {T['beam_crossings_per_s']:g}: "
               f"{flag('beam_crossings_per_s')})", file=file)
+    for case, d in (out.get("default_law") or {}).items():
+        print(f"  defaults ({case})      {d['friction']} friction, dt {d['dt_s'] * 1e3:.3g} ms ({d['dt_limited_by']}): "
+              f"single {d['single_crossing_s'] * 1e3:.1f} ms, batch {d['batch_size']} {d['crossings_per_s']:.1f} "
+              f"crossings/s, error {max(d['daf_error'], d['peak_error']):.1e}", file=file)
     print(f"  total {out['total_wall_s']:.1f} s", file=file)
 
 
 # ================================================================ work-precision
-WP_DTS_S = (0.25e-3, 0.5e-3, 0.75e-3, 1e-3, 1.5e-3, 2e-3, 3e-3, 4e-3, 5e-3)
-"""Fixed steps (s) of the vbi_env curve of ``vbi bench --work-precision``."""
+WP_DTS_S = (0.0625e-3, 0.125e-3, 0.25e-3, 0.5e-3, 0.75e-3, 1e-3, 1.5e-3, 2e-3, 3e-3, 4e-3, 5e-3)
+"""Fixed steps (s) of the vbi_env curve of ``vbi bench --work-precision``: down to 0.0625 ms so
+that its errors reach solve_ivp's loosest tolerance (the ``"smooth"`` law's stiffness keeps
+solve_ivp below 3e-5 on the bench even at rtol 1e-3)."""
 WP_AUTO_RTOLS = (1e-2, 1e-3, 1e-4)
 """Tolerances of the ``solver.dt = "auto"`` points."""
 WP_IVP_RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
