@@ -23,6 +23,12 @@ each for at least ``--min-sample-seconds`` (whole episodes, repeated):
 * the single env (``gymnasium.make("vbi_env/Crossing-v0")``) against a lone
   :func:`vbi_env.simulate` (no history).
 
+Both are also timed against the same open-loop runs with the vehicles integrated
+to the end of the episode, as the envs do (``*_same_work``): an open-loop run
+without a history integrates the bridge alone once the last axle has left the
+deck, work the envs cannot skip because they observe every wheel force, so
+what separates an env from these is its own bookkeeping.
+
 Rates are member steps (control intervals) per second; a crossing simulated
 open loop counts the intervals of its episode (its solver steps over the
 steps per interval).  Usage::
@@ -73,6 +79,12 @@ class OverheadBench:
     simulate_steps_per_s: float         # lone simulate
     single_ratio: float                 # median of the rounds' single / simulate
     single_ratio_per_round: tuple
+    # the same open-loop runs with the vehicles integrated to the end (no bridge-only tail),
+    # the work the envs do: what is left between these and the envs is their bookkeeping
+    batch_full_steps_per_s: float
+    vector_ratio_same_work: float
+    simulate_full_steps_per_s: float
+    single_ratio_same_work: float
 
 
 def _episode_rate(run, min_seconds: float = 0.0) -> float:
@@ -97,6 +109,7 @@ def overhead(scenario: str, members: int = 32, control_interval: float = 0.1, ro
     import gymnasium as gym
 
     import vbi_env
+    from vbi_env.simulation import assemble, collect_results, run_system, shared_bridge
 
     sc = vbi_env.load_scenario(scenario)
     vector = gym.make_vec("vbi_env/Crossing-v0", num_envs=members, vectorization_mode="vector_entry_point",
@@ -130,19 +143,31 @@ def overhead(scenario: str, members: int = 32, control_interval: float = 0.1, ro
     def lone():
         return vbi_env.simulate(sc, record_history=False).n_steps / per_interval
 
+    def open_loop(n):
+        """What simulate_batch of ``n`` copies runs, with the vehicles to the end."""
+        scs = [sc] * n
+        system = assemble(scs, bridge=bridge)
+        monitor, _ = run_system(system, tail_bridge_only=False)
+        return sum(r.n_steps for r in collect_results(scs, system, monitor, 0.0, None)) / per_interval
+
+    bridge = shared_bridge(sc)
     steps = single_episode()                          # compiled before the clock starts
-    vector_episode(), batch(), lone()
-    rates = {name: np.empty(rounds) for name in ("vector", "batch", "single", "lone")}
-    pairs = ((("vector", vector_episode), ("batch", batch)), (("single", single_episode), ("lone", lone)))
+    vector_episode(), batch(), lone(), open_loop(members), open_loop(1)
+    runs = {"vector": vector_episode, "batch": batch, "batch_full": lambda: open_loop(members),
+            "single": single_episode, "lone": lone, "lone_full": lambda: open_loop(1)}
+    rates = {name: np.empty(rounds) for name in runs}
+    groups = (("vector", "batch", "batch_full"), ("single", "lone", "lone_full"))
     for r in range(rounds):                           # alternate which goes first
-        for pair in pairs:
-            for name, run in (pair if r % 2 == 0 else pair[::-1]):
-                rates[name][r] = _episode_rate(run, min_sample_s)
+        for group in groups:
+            for name in (group if r % 2 == 0 else group[::-1]):
+                rates[name][r] = _episode_rate(runs[name], min_sample_s)
     vr, sr = rates["vector"] / rates["batch"], rates["single"] / rates["lone"]
     med = {k: float(np.median(v)) for k, v in rates.items()}
     return OverheadBench(str(scenario), members, single.unwrapped.control_interval, steps, med["vector"], med["batch"],
                          float(np.median(vr)), tuple(round(float(x), 3) for x in vr), med["single"], med["lone"],
-                         float(np.median(sr)), tuple(round(float(x), 3) for x in sr))
+                         float(np.median(sr)), tuple(round(float(x), 3) for x in sr),
+                         med["batch_full"], float(np.median(rates["vector"] / rates["batch_full"])),
+                         med["lone_full"], float(np.median(rates["single"] / rates["lone_full"])))
 
 
 def _rate(step, seconds: float) -> float:
@@ -213,6 +238,9 @@ def main(argv=None):
             print(f"single env   : {o.single_steps_per_s:8.0f} steps/s, lone simulate {o.simulate_steps_per_s:8.0f}: "
                   f"{o.single_ratio:.3f}x median, per round {', '.join(f'{x:.3f}' for x in o.single_ratio_per_round)}"
                   " (target >= 0.85x)")
+            print(f"same work    : vector env {o.vector_ratio_same_work:.3f}x, single env {o.single_ratio_same_work:.3f}x "
+                  f"the open-loop runs with the vehicles integrated to the end ({o.batch_full_steps_per_s:.0f} and "
+                  f"{o.simulate_full_steps_per_s:.0f} member steps/s): the envs' own bookkeeping")
         print(json.dumps(asdict(o)))
         return o
     r = bench(a.scenario, a.members, a.seconds, a.control_interval, rounds=a.rounds)
