@@ -633,7 +633,7 @@ def run_work_precision(scenario=None, *, quick: bool = False, dts_s=None, auto_r
     (DOP853, atol = rtol 1e-3) at ``ivp_rtols``, its extremes taken from its
     dense output on the converged run's grid.  Errors are the max over effects
     of the relative DAF and peak errors against vbi_env at ``converged_dt_s``
-    (default: the smallest step / 8); cost is CPU seconds per crossing, for
+    (default: the smallest step / 8, at least the 10 us floor of ``solver.dt``); cost is CPU seconds per crossing, for
     both solvers assembly + integration + results (bridge prebuilt, kernels
     compiled; vbi_env best of 3, solve_ivp one run).
 
@@ -671,7 +671,9 @@ def run_work_precision(scenario=None, *, quick: bool = False, dts_s=None, auto_r
     dts = tuple(dts_s or settings.get("dts_s", WP_DTS_S))
     autos = tuple(auto_rtols if auto_rtols is not None else settings.get("auto_rtols", WP_AUTO_RTOLS))
     ivps = tuple(ivp_rtols or settings.get("ivp_rtols", WP_IVP_RTOLS))
-    conv_dt = float(converged_dt_s or settings.get("converged_dt_s", min(dts) / 8))
+    from .schema import MIN_DT_S
+
+    conv_dt = float(converged_dt_s or settings.get("converged_dt_s", max(min(dts) / 8, MIN_DT_S)))
     bridge = build_bridge(base.bridge, base.base_dir)
 
     def crossing(sc):
