@@ -39,3 +39,24 @@ def test_vehicle_json():
     out = json.loads(p.stdout)
     assert out["n_dof"] == 17
     assert {"total_mass_kg", "axle_loads_kg", "hinge_loads_kg", "frequencies_hz"} <= set(out)
+
+
+def test_numpy_f2py_is_loaded_only_when_used():
+    """`vbi` defers numpy.f2py, which scipy.linalg's import (made by numba) would load: it stays
+    unexecuted through that import and loads in full on first use."""
+    code = (
+        "import sys\n"
+        "from vbi_env.cli import defer_numpy_f2py\n"
+        "defer_numpy_f2py()\n"
+        "import scipy.linalg\n"
+        "assert type(sys.modules['numpy.f2py']).__name__ == '_LazyModule'\n"
+        "assert 'numpy.f2py.crackfortran' not in sys.modules\n"
+        "import numpy.f2py\n"
+        "assert callable(numpy.f2py.run_main)\n"
+        "from numpy.f2py import crackfortran\n"
+        "assert type(sys.modules['numpy.f2py']).__name__ == 'module'\n"
+        "defer_numpy_f2py()\n"
+        "assert type(sys.modules['numpy.f2py']).__name__ == 'module'\n"
+        "print('ok')\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and p.stdout.strip() == "ok", p.stderr

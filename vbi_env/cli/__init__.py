@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import pathlib
 import sys
 import warnings
@@ -161,7 +162,30 @@ def _requested(argv) -> tuple:
     return COMMANDS
 
 
+def defer_numpy_f2py() -> None:
+    """Load ``numpy.f2py`` only if something uses it.
+
+    numba's CPU target imports scipy.linalg, whose array-API layer star-imports
+    numpy, and numpy then loads the submodules it names, ``numpy.f2py`` (the
+    Fortran wrapper generator) among them: 0.1-0.2 s of a short ``vbi run``
+    process, for a module nothing in it uses.  A lazy module
+    (:class:`importlib.util.LazyLoader`) stands in for it and runs the real
+    one on its first attribute access, so ``numpy.f2py`` still works.
+    """
+    if "numpy.f2py" in sys.modules:
+        return
+    spec = importlib.util.find_spec("numpy.f2py")
+    if spec is None or spec.loader is None:
+        return
+    spec.loader = importlib.util.LazyLoader(spec.loader)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["numpy.f2py"] = module
+    spec.loader.exec_module(module)
+    sys.modules["numpy"].f2py = module          # as the import system binds a loaded submodule
+
+
 def main(argv=None) -> int:
+    defer_numpy_f2py()
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(_requested(argv))
     args = parser.parse_args(argv)
