@@ -298,8 +298,9 @@ DEFAULT_LAW_BATCH, DEFAULT_LAW_CONVERGED = 64, 8
 def default_law_case(path, overrides=None, *, batch_size: int = DEFAULT_LAW_BATCH,
                      converged_divisor: int = DEFAULT_LAW_CONVERGED, repeats: int = 3, quiet: bool = False) -> dict:
     """The benchmark crossing at the package defaults (:data:`DEFAULT_LAW`: the
-    accuracy-chosen step at the scenario's ``solver.rtol``, 1e-3 unless it sets one, and Coulomb friction), where
-    the benchmark itself fixes ``dt`` = 1 ms and the tanh law.
+    accuracy-chosen step at the scenario's ``solver.rtol``, 1e-3 unless it sets
+    one, and Coulomb friction), where the benchmark itself fixes ``dt`` = 1 ms
+    and the tanh law.
 
     Returns ``{friction, rtol, dt_s, dt_limited_by, single_crossing_s (bridge
     prebuilt, best of repeats), batch_size, crossings_per_s, converged_dt_s,
