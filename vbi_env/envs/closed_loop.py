@@ -426,7 +426,6 @@ class _IntervalCalls:
         self._start, self._finish, self._observe = (_FixedTypes(start_interval), _FixedTypes(finish_interval),
                                                     _FixedTypes(observe))
         self._kernels: dict = {}
-        self._plan = None               # the advance plan: the episodes' arrays never change
         self._book = (episodes.system.kin, episodes.members, episodes.constants)
         self._mon = episodes.monitor.arrays()
 
@@ -442,16 +441,15 @@ class _IntervalCalls:
     def advance(self, n_steps: int) -> None:
         """``advance(system, y, t, n_steps, steps_left, monitor, None, observe_end=True)``
         on the episodes' backend."""
-        from ..solver.fixed_step import advance, advance_plan, planned_call
+        from ..solver.fixed_step import advance, advance_call
 
         ep = self._episodes
         if ep.backend != "cpu":
             advance(ep.system, ep.y, ep.members.t_s, n_steps, ep.members.steps_left, ep.monitor, None,
                     observe_end=True, backend=ep.backend)
             return
-        if self._plan is None:
-            self._plan = advance_plan(ep.system, ep.y, ep.monitor, None, observe_end=True)
-        kernel, args = planned_call(self._plan, ep.y, ep.members.t_s, n_steps, ep.members.steps_left)
+        kernel, args = advance_call(ep.system, ep.y, ep.members.t_s, n_steps, ep.members.steps_left, ep.monitor,
+                                    None, observe_end=True)
         call = self._kernels.get(kernel)
         if call is None:
             call = self._kernels[kernel] = _FixedTypes(kernel)
