@@ -398,11 +398,11 @@ def objective_parts(sc: Scenario, names: list, effects: list):
 
 
 def run_system(system: CoupledSystem, record_history: bool = False, backend: str = "cpu",
-               tail_bridge_only: bool | None = None):
+               tail_bridge_only: bool = True):
     """Integrate an assembled batch to its end on ``backend`` (``"cpu"`` or
-    ``"cuda"``); returns (Monitor, History|None).  ``tail_bridge_only`` (default:
-    without a history) integrates the bridge alone once every wheel has left the
-    deck; False keeps the vehicles to the end, as the closed-loop envs do."""
+    ``"cuda"``); returns (Monitor, History|None).  ``tail_bridge_only``
+    integrates the bridge alone once every wheel has left the deck (never with
+    a history); False keeps the vehicles to the end, as the closed-loop envs do."""
     B = system.batch_size
     y = system.initial_state()
     t = system.t0_s.copy()
@@ -412,9 +412,8 @@ def run_system(system: CoupledSystem, record_history: bool = False, backend: str
                              len(system.effects)) if record_history else None)
     # without a history nothing reads the vehicles once they have left the deck: the free vibration
     # after it integrates the bridge alone (the same extremes, bit for bit)
-    tail = not record_history if tail_bridge_only is None else bool(tail_bridge_only) and not record_history
     advance(system, y, t, int(steps_left.max()), steps_left, monitor, history, observe_end=True,
-            tail_bridge_only=tail, backend=backend)
+            tail_bridge_only=tail_bridge_only, backend=backend)
     return monitor, history
 
 
