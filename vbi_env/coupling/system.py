@@ -262,12 +262,12 @@ def stuck_systems(spring_w: np.ndarray, f_pull_N: np.ndarray, f_comp_N: np.ndarr
     hi = np.zeros(ns, dtype=np.int64)
     ok = np.zeros(ns, dtype=np.int64)
     inv = np.zeros((ns, ns))
-    coupled = spring_w != 0.0
+    _, reach = _nonzero_span(spring_w)
     e = 0
     while e < ns:
         end = e + 1
-        while end < ns and coupled[e:end, end:].any():           # grow the block while rows reach past it
-            end = int(max(end, np.flatnonzero(coupled[e:end].any(axis=0))[-1] + 1))
+        while reach[e:end].max() > end:                          # grow the block while rows reach past it
+            end = int(reach[e:end].max())
         hi[e:end] = end
         idx = np.arange(e, end)
         idx = idx[(np.maximum(f_pull_N[idx], f_comp_N[idx]) > 0.0) & (np.diag(spring_w)[idx] > 0.0)]
