@@ -309,25 +309,22 @@ def default_law_case(path, overrides=None, *, batch_size: int = DEFAULT_LAW_BATC
     so the throughput is read at a measured accuracy.
     """
     from .bridge import build_bridge
+    from .coupling.kernels import flop_count
     from .scenario import load_scenario, with_overrides
-    from .simulation import simulate, simulate_batch
+    from .simulation import simulate
 
     sc = load_scenario(path, {**dict(overrides or {}), **DEFAULT_LAW})
     bridge = build_bridge(sc.bridge, sc.base_dir)
     simulate(sc, record_history=False, bridge=bridge)                  # warm: kernels, tables
     one = _single(sc, bridge, repeats)
-    members = batch_members(sc, batch_size, seed=batch_size)
-    bridges: dict = {}
-    simulate_batch(members[:2], bridges=bridges)
-    t0 = time.perf_counter()
-    simulate_batch(members, bridges=bridges)
-    wall = time.perf_counter() - t0
+    tables = one["system"].tables
+    batch = _batched(sc, (batch_size,), flop_count(tables), tables, quiet)[0]
     conv_dt = sc.dt_s / converged_divisor
     converged = simulate(with_overrides(sc, {"solver.dt": conv_dt}), record_history=False, bridge=bridge)
     daf_error, peak_error = _errors(one["result"].effects, converged.effects)
     out = {"friction": sc.friction, "rtol": sc.step.rtol, "dt_s": sc.dt_s, "dt_limited_by": sc.step.limited_by,
            "single_crossing_s": one["single_crossing_s"], "batch_size": batch_size,
-           "crossings_per_s": batch_size / wall, "converged_dt_s": conv_dt,
+           "crossings_per_s": batch["crossings_per_s"], "converged_dt_s": conv_dt,
            "daf_error": daf_error, "peak_error": peak_error}
     _log(f"bench: {sc.name} at the defaults ({sc.friction} friction, dt {sc.dt_s * 1e3:.3g} ms: "
          f"{sc.step.limited_by}): single {out['single_crossing_s'] * 1e3:.1f} ms, batch {batch_size} "
