@@ -399,6 +399,7 @@ def _try_stuck(free_rate, f, inv_dt, V, trial, fixed, pgs, W):
     every friction element is fixed leaves the sweeps (``pgs[PGS_ACTIVE] = 0``)."""
     ns = f.shape[0]
     f_pull, f_comp = V.spring_fpull, V.spring_fcomp
+    # rows the sweeps set for themselves after this trial serve as its scratch
     try_, ok, left = pgs[PGS_MOVED], pgs[PGS_LAST], pgs[PGS_SUM + 1]
     for l in range(W):
         left[l] = 0.0
