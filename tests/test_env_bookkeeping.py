@@ -95,7 +95,8 @@ class NumpyEpisodes(CrossingEpisodes):
         target = np.where((M.final_steps >= 0) & (M.final_steps <= target + 1), M.final_steps, target)
         M.steps_left[:] = np.where(M.done, 0, np.maximum(target - M.steps_done, 0))
         before = M.steps_left.copy()
-        advance(self.system, self.y, M.t_s, n, M.steps_left, self.monitor, None, observe_end=True)
+        advance(self.system, self.y, M.t_s, n, M.steps_left, self.monitor, None, observe_end=True,
+                tail_bridge_only=True)
         M.steps_done[:] += before - M.steps_left
         diverged = np.isfinite(self.monitor.diverged_at) & ~M.done
         s, v, _ = _travel(kin, M.t_s)

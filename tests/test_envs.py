@@ -109,6 +109,34 @@ def test_crossing_zero_action_matches_open_loop(sc):
     assert env.observation_space.contains(obs[-1])
 
 
+def test_crossing_free_vibration_is_the_bridge_alone():
+    """Once every vehicle is past the deck the episode integrates the bridge
+    alone: the wheel-force ratios hold, the modes keep moving, and the return
+    equals the objective of the crossing integrated with its vehicles to the
+    end (a recorded history always integrates the whole state)."""
+    sc = vbi_env.load_scenario(SCENARIO, {**CHEAP, "free_vibration": 0.6})
+    env = CrossingEnv(sc, control_interval=0.1)
+    obs, _ = env.reset(seed=0)
+    nv, n_modes = env.episodes.nv, env.episodes.layout.n_modes
+    rows, left, total = [obs], [0], 0.0
+    while True:
+        obs, r, term, trunc, info = env.step(np.zeros(env.action_space.shape, np.float32))
+        rows.append(obs)
+        left.append(info["vehicles_left"])
+        total += r
+        if term or trunc:
+            break
+    assert term
+    rows, left = np.array(rows), np.array(left)
+    after = rows[left == nv]
+    assert len(after) >= 4
+    forces = slice(2 * nv + 2 * n_modes + env.episodes.E, 2 * nv + 2 * n_modes + env.episodes.E + 2 * nv)
+    assert np.ptp(after[1:, forces], axis=0).max() == 0.0          # held from the hand-over on
+    assert np.ptp(after[:, 2 * nv:2 * nv + n_modes], axis=0).min() > 0.0    # the deck still vibrates
+    full = vbi_env.simulate(sc, record_history=True)
+    assert total == pytest.approx(full.objective, rel=1e-12)
+
+
 def test_crossing_seeded_episodes_identical(sc):
     env = CrossingEnv(sc, randomize=True, control_interval=0.2)
     a = _episode(env, 7, lambda e: e.action_space.sample())

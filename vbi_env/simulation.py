@@ -397,12 +397,9 @@ def objective_parts(sc: Scenario, names: list, effects: list):
     return np.array(dafs, float), np.array(peaks, float)
 
 
-def run_system(system: CoupledSystem, record_history: bool = False, backend: str = "cpu",
-               tail_bridge_only: bool = True):
+def run_system(system: CoupledSystem, record_history: bool = False, backend: str = "cpu"):
     """Integrate an assembled batch to its end on ``backend`` (``"cpu"`` or
-    ``"cuda"``); returns (Monitor, History|None).  ``tail_bridge_only``
-    integrates the bridge alone once every wheel has left the deck (never with
-    a history); False keeps the vehicles to the end, as the closed-loop envs do."""
+    ``"cuda"``); returns (Monitor, History|None)."""
     B = system.batch_size
     y = system.initial_state()
     t = system.t0_s.copy()
@@ -413,7 +410,7 @@ def run_system(system: CoupledSystem, record_history: bool = False, backend: str
     # without a history nothing reads the vehicles once they have left the deck: the free vibration
     # after it integrates the bridge alone (the same extremes, bit for bit)
     advance(system, y, t, int(steps_left.max()), steps_left, monitor, history, observe_end=True,
-            tail_bridge_only=tail_bridge_only, backend=backend)
+            tail_bridge_only=not record_history, backend=backend)
     return monitor, history
 
 

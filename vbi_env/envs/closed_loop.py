@@ -439,17 +439,20 @@ class _IntervalCalls:
         self._observe(self._episodes.y, self._mon, *self._book)
 
     def advance(self, n_steps: int) -> None:
-        """``advance(system, y, t, n_steps, steps_left, monitor, None, observe_end=True)``
-        on the episodes' backend."""
+        """``advance(system, y, t, n_steps, steps_left, monitor, None, observe_end=True,
+        tail_bridge_only=True)`` on the episodes' backend: once every vehicle of a
+        member is past the deck for good (speeds never fall below ``v_min_kmh``),
+        its remaining intervals integrate the bridge's free vibration alone, as an
+        open-loop crossing does."""
         from ..solver.fixed_step import advance, advance_call
 
         ep = self._episodes
         if ep.backend != "cpu":
             advance(ep.system, ep.y, ep.members.t_s, n_steps, ep.members.steps_left, ep.monitor, None,
-                    observe_end=True, backend=ep.backend)
+                    observe_end=True, tail_bridge_only=True, backend=ep.backend)
             return
         kernel, args = advance_call(ep.system, ep.y, ep.members.t_s, n_steps, ep.members.steps_left, ep.monitor,
-                                    None, observe_end=True)
+                                    None, observe_end=True, tail_bridge_only=True)
         call = self._kernels.get(kernel)
         if call is None:
             call = self._kernels[kernel] = _FixedTypes(kernel)

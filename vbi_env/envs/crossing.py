@@ -92,6 +92,11 @@ class CrossingEnv(gym.Env):
     Observations are taken one solver step (``solver.dt``) before the end of
     the interval: that step is integrated with the next command, so the
     command's first instant is treated as in an open-loop run (exact replay).
+    Once every vehicle is past the deck (speeds never fall below
+    ``v_min_kmh``, so none comes back), the rest of the episode integrates the
+    bridge's free vibration alone, as an open-loop crossing does: the
+    wheel-force ratios then keep their values of that moment, and the actions
+    change nothing.
     The effects are the scenario's ``[[effects]]`` (or the defaults: deflection
     and moment at each span midpoint and the moment over each interior support,
     on the lane lines);

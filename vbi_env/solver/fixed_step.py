@@ -246,8 +246,11 @@ def observe_state(t, yb, members, live, S, K, tp, F, dyn, st, mon, hist, record,
 @nb.njit(cache=True, inline="always")
 def left_for_good(b, l, tl, S, K, tp):
     """Every wheel of member ``b`` (lane ``l`` of the time part ``tp`` at its
-    time ``tl``) is past the deck's far end and stays there: each vehicle is in
-    its last travel segment with a speed that cannot fall to zero."""
+    time ``tl``) is past the deck's far end and stays there: no travel segment
+    of a vehicle from the one at ``tl`` on can turn it back (each starts at a
+    positive speed, and none is a constant deceleration, whose parabola would).
+    The closed-loop env's next piece starts one step ahead of the interval's
+    first step, so the segments ahead count too."""
     V = S.vehicle
     L = S.bridge.length
     for w in range(V.wheel_xi.shape[0]):
@@ -258,11 +261,15 @@ def left_for_good(b, l, tl, S, K, tp):
         elif not x < 0.0:
             return False
     for v in range(V.n_vehicles):
-        k = ix(K.n_seg[b, v] - 1)
-        if K.seg_t[b, v, k] > tl or not K.seg_v[b, v, k] > 0.0:
-            return False
-        if K.seg_g[b, v, k] == 0.0 and K.seg_a[b, v, k] < 0.0:
-            return False
+        last = K.n_seg[b, v] - 1
+        k = last
+        while k > 0 and K.seg_t[b, v, ix(k)] > tl:          # the segment at tl, as vehicle_travel finds it
+            k -= 1
+        while k <= last:
+            j = ix(k)
+            if not K.seg_v[b, v, j] > 0.0 or (K.seg_g[b, v, j] == 0.0 and K.seg_a[b, v, j] < 0.0):
+                return False
+            k += 1
     return True
 
 
