@@ -23,11 +23,12 @@ each for at least ``--min-sample-seconds`` (whole episodes, repeated):
 * the single env (``gymnasium.make("vbi_env/Crossing-v0")``) against a lone
   :func:`vbi_env.simulate` (no history).
 
-Both are also timed against the same open-loop runs with the vehicles integrated
-to the end of the episode, as the envs do (``*_same_work``): an open-loop run
-without a history integrates the bridge alone once the last axle has left the
-deck, work the envs cannot skip because they observe every wheel force, so
-what separates an env from these is its own bookkeeping.
+Both sides integrate the bridge alone once the last axle has left the deck, so
+what separates an env from the open-loop run is its own bookkeeping.  On a
+virtual machine whose hypervisor lends its CPUs to other guests, a round's
+pair of samples can run at half speed for part of its time; each round's
+steal share (``/proc/stat``) is reported, with the medians over the quiet
+rounds (``*_ratio_quiet``).
 
 Rates are member steps (control intervals) per second; a crossing simulated
 open loop counts the intervals of its episode (its solver steps over the
@@ -48,6 +49,8 @@ from dataclasses import asdict, dataclass
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
+
+from vbi_env.bench import QUIET_STEAL_SHARE, cpu_ticks, steal_share  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -79,12 +82,13 @@ class OverheadBench:
     simulate_steps_per_s: float         # lone simulate
     single_ratio: float                 # median of the rounds' single / simulate
     single_ratio_per_round: tuple
-    # the same open-loop runs with the vehicles integrated to the end (no bridge-only tail),
-    # the work the envs do: what is left between these and the envs is their bookkeeping
-    batch_full_steps_per_s: float
-    vector_ratio_same_work: float
-    simulate_full_steps_per_s: float
-    single_ratio_same_work: float
+    # the share of the CPUs' time the hypervisor gave other guests in each round's pair of
+    # samples (vbi_env.bench.steal_share; None off Linux), and the medians over the quiet pairs
+    # (at most QUIET_STEAL_SHARE; None if fewer than three were)
+    vector_steal_per_round: tuple
+    single_steal_per_round: tuple
+    vector_ratio_quiet: float | None
+    single_ratio_quiet: float | None
 
 
 def _episode_rate(run, min_seconds: float = 0.0) -> float:
@@ -109,7 +113,6 @@ def overhead(scenario: str, members: int = 32, control_interval: float = 0.1, ro
     import gymnasium as gym
 
     import vbi_env
-    from vbi_env.simulation import assemble, collect_results, run_system, shared_bridge
 
     sc = vbi_env.load_scenario(scenario)
     vector = gym.make_vec("vbi_env/Crossing-v0", num_envs=members, vectorization_mode="vector_entry_point",
@@ -143,31 +146,36 @@ def overhead(scenario: str, members: int = 32, control_interval: float = 0.1, ro
     def lone():
         return vbi_env.simulate(sc, record_history=False).n_steps / per_interval
 
-    def open_loop(n):
-        """What simulate_batch of ``n`` copies runs, with the vehicles to the end."""
-        scs = [sc] * n
-        system = assemble(scs, bridge=bridge)
-        monitor, _ = run_system(system, tail_bridge_only=False)
-        return sum(r.n_steps for r in collect_results(scs, system, monitor, 0.0, None)) / per_interval
-
-    bridge = shared_bridge(sc)
     steps = single_episode()                          # compiled before the clock starts
-    vector_episode(), batch(), lone(), open_loop(members), open_loop(1)
-    runs = {"vector": vector_episode, "batch": batch, "batch_full": lambda: open_loop(members),
-            "single": single_episode, "lone": lone, "lone_full": lambda: open_loop(1)}
+    vector_episode(), batch(), lone()
+    runs = {"vector": vector_episode, "batch": batch, "single": single_episode, "lone": lone}
     rates = {name: np.empty(rounds) for name in runs}
-    groups = (("vector", "batch", "batch_full"), ("single", "lone", "lone_full"))
+    groups = (("vector", "batch"), ("single", "lone"))
+    steal = {group[0]: [None] * rounds for group in groups}
     for r in range(rounds):                           # alternate which goes first
         for group in groups:
+            before = cpu_ticks()
             for name in (group if r % 2 == 0 else group[::-1]):
                 rates[name][r] = _episode_rate(runs[name], min_sample_s)
+            steal[group[0]][r] = steal_share(before, cpu_ticks())
     vr, sr = rates["vector"] / rates["batch"], rates["single"] / rates["lone"]
     med = {k: float(np.median(v)) for k, v in rates.items()}
     return OverheadBench(str(scenario), members, single.unwrapped.control_interval, steps, med["vector"], med["batch"],
                          float(np.median(vr)), tuple(round(float(x), 3) for x in vr), med["single"], med["lone"],
                          float(np.median(sr)), tuple(round(float(x), 3) for x in sr),
-                         med["batch_full"], float(np.median(rates["vector"] / rates["batch_full"])),
-                         med["lone_full"], float(np.median(rates["single"] / rates["lone_full"])))
+                         _rounded(steal["vector"]), _rounded(steal["single"]),
+                         _quiet_median(vr, steal["vector"]), _quiet_median(sr, steal["single"]))
+
+
+def _rounded(values) -> tuple:
+    return tuple(None if x is None else round(float(x), 3) for x in values)
+
+
+def _quiet_median(ratios, steal, least: int = 3) -> float | None:
+    """Median of the ``ratios`` of the rounds whose ``steal`` share was at most
+    :data:`~vbi_env.bench.QUIET_STEAL_SHARE`; None if fewer than ``least`` were."""
+    quiet = [x for x, s in zip(ratios, steal) if s is not None and s <= QUIET_STEAL_SHARE]
+    return float(np.median(quiet)) if len(quiet) >= least else None
 
 
 def _rate(step, seconds: float) -> float:
@@ -238,9 +246,11 @@ def main(argv=None):
             print(f"single env   : {o.single_steps_per_s:8.0f} steps/s, lone simulate {o.simulate_steps_per_s:8.0f}: "
                   f"{o.single_ratio:.3f}x median, per round {', '.join(f'{x:.3f}' for x in o.single_ratio_per_round)}"
                   " (target >= 0.85x)")
-            print(f"same work    : vector env {o.vector_ratio_same_work:.3f}x, single env {o.single_ratio_same_work:.3f}x "
-                  f"the open-loop runs with the vehicles integrated to the end ({o.batch_full_steps_per_s:.0f} and "
-                  f"{o.simulate_full_steps_per_s:.0f} member steps/s): the envs' own bookkeeping")
+            quiet = lambda x: "fewer than 3 quiet rounds" if x is None else f"{x:.3f}x"  # noqa: E731
+            print(f"quiet rounds : vector env {quiet(o.vector_ratio_quiet)}, single env {quiet(o.single_ratio_quiet)} "
+                  f"(rounds in which the hypervisor took <= {QUIET_STEAL_SHARE:.0%} of the CPUs' time; per round "
+                  f"{', '.join('-' if x is None else f'{x:.0%}' for x in o.vector_steal_per_round)} and "
+                  f"{', '.join('-' if x is None else f'{x:.0%}' for x in o.single_steal_per_round)})")
         print(json.dumps(asdict(o)))
         return o
     r = bench(a.scenario, a.members, a.seconds, a.control_interval, rounds=a.rounds)

@@ -25,6 +25,24 @@ def test_bench_quick_json_keys():
     assert 0.5e-3 <= d["dt_s"] <= 2e-3 and d["converged_dt_s"] == d["dt_s"] / 2
     assert 0.0 < max(d["daf_error"], d["peak_error"]) <= d["rtol"]
     assert d["crossings_per_s"] > 0.0 and d["single_crossing_s"] > 0.0
+    steal = out["host_steal_share"]
+    assert steal is None or 0.0 <= steal <= 1.0
+
+
+def test_steal_share_reads_the_hypervisors_column(tmp_path, monkeypatch):
+    """``/proc/stat``'s first line: user nice system idle iowait irq softirq steal guest
+    guest_nice; the guest columns are already inside user and nice."""
+    from vbi_env import bench
+
+    stat = tmp_path / "stat"
+    monkeypatch.setattr(bench, "open", lambda path: open(stat), raising=False)
+    stat.write_text("cpu  100 0 50 800 10 0 5 35 7 0\ncpu0 1 2 3\n")
+    a = bench.cpu_ticks()
+    assert a == bench.CpuTicks(steal=35, total=1000)
+    stat.write_text("cpu  160 0 60 1100 10 0 5 65 9 0\n")
+    b = bench.cpu_ticks()
+    assert bench.steal_share(a, b) == pytest.approx(30 / 400)
+    assert bench.steal_share(a, None) is None and bench.steal_share(b, a) is None
 
 
 def test_bench_bad_scenario_exit_2():

@@ -212,6 +212,39 @@ def measure_peak_gflops(n: int = PEAK_MATMUL_N, repeats: int = 3) -> float:
     return 2.0 * n**3 / best / 1e9
 
 
+#: A timing sample is quiet when the hypervisor gave less than this share of the
+#: CPUs' time to other guests while it ran (:func:`steal_share`).
+QUIET_STEAL_SHARE = 0.05
+
+
+class CpuTicks(NamedTuple):
+    """Clock ticks of all CPUs since boot (``/proc/stat``)."""
+
+    steal: int      # time the hypervisor ran other guests on this machine's CPUs
+    total: int      # all time, steal included
+
+
+def cpu_ticks() -> CpuTicks | None:
+    """The :class:`CpuTicks` now, or None where ``/proc/stat`` is absent (not Linux)."""
+    try:
+        with open("/proc/stat") as f:
+            fields = f.readline().split()
+    except OSError:
+        return None
+    ticks = [int(x) for x in fields[1:]]
+    # user nice system idle iowait irq softirq steal [guest guest_nice, already inside user and nice]
+    return CpuTicks(ticks[7] if len(ticks) > 7 else 0, sum(ticks[:8]))
+
+
+def steal_share(before: CpuTicks | None, after: CpuTicks | None) -> float | None:
+    """Share of the CPUs' time between two :func:`cpu_ticks` readings that the
+    hypervisor gave to other guests (0 on a machine of its own); None without
+    readings.  A timing taken while it is high measures the neighbours too."""
+    if before is None or after is None or after.total <= before.total:
+        return None
+    return (after.steal - before.steal) / (after.total - before.total)
+
+
 def _timed(f) -> float:
     t0 = time.perf_counter()
     f()
@@ -363,6 +396,7 @@ def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False,
     # solver it is compared with cover only the first ``reference_steps`` steps of the crossing
     reference_steps = reference_steps or (1500 if quick else None)
     t_all = time.perf_counter()
+    ticks0 = cpu_ticks()
 
     t = time.perf_counter()
     bridge = build_bridge(sc.bridge, sc.base_dir)
@@ -420,6 +454,7 @@ def run_bench(scenario: str | os.PathLike | None = None, *, quick: bool = False,
         "default_law": default_law,
         "numba_threads": int(numba.get_num_threads()), "cpu_count": os.cpu_count(),
         "targets": TARGETS, "total_wall_s": time.perf_counter() - t_all,
+        "host_steal_share": steal_share(ticks0, cpu_ticks()),
     }
     out["targets_met"] = _targets_met(out)
     return out
@@ -504,7 +539,10 @@ def print_bench(out: dict, file=sys.stdout) -> None:
         print(f"  defaults ({case})      {d['friction']} friction, dt {d['dt_s'] * 1e3:.3g} ms ({d['dt_limited_by']}): "
               f"single {d['single_crossing_s'] * 1e3:.1f} ms, batch {d['batch_size']} {d['crossings_per_s']:.1f} "
               f"crossings/s, error {max(d['daf_error'], d['peak_error']):.1e}", file=file)
-    print(f"  total {out['total_wall_s']:.1f} s", file=file)
+    steal = out.get("host_steal_share")
+    print(f"  total {out['total_wall_s']:.1f} s" + ("" if steal is None else
+          f"; the hypervisor took {steal:.0%} of the CPUs' time for other guests meanwhile"
+          + (" (timings slowed by the neighbours)" if steal > QUIET_STEAL_SHARE else "")), file=file)
 
 
 # ================================================================ work-precision
