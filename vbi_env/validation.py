@@ -571,7 +571,7 @@ def env_action(action, shape: tuple):
         a = np.asarray(action, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"action = {_short_repr(action)}: expected a numeric array of shape {shape}") from None
-    if a.size != int(np.prod(shape)):
+    if a.size != math.prod(shape):
         raise ValueError(f"action = {_short_repr(action)}: expected shape {shape}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action = {_short_repr(action)}: expected finite values")

@@ -426,6 +426,7 @@ class _IntervalCalls:
         self._start, self._finish, self._observe = (_FixedTypes(start_interval), _FixedTypes(finish_interval),
                                                     _FixedTypes(observe))
         self._kernels: dict = {}
+        self._advance_plan = None
         self._book = (episodes.system.kin, episodes.members, episodes.constants)
         self._mon = episodes.monitor.arrays()
 
@@ -444,15 +445,17 @@ class _IntervalCalls:
         member is past the deck for good (speeds never fall below ``v_min_kmh``),
         its remaining intervals integrate the bridge's free vibration alone, as an
         open-loop crossing does."""
-        from ..solver.fixed_step import advance, advance_call
+        from ..solver.fixed_step import advance, advance_plan, planned_call
 
         ep = self._episodes
         if ep.backend != "cpu":
             advance(ep.system, ep.y, ep.members.t_s, n_steps, ep.members.steps_left, ep.monitor, None,
                     observe_end=True, tail_bridge_only=True, backend=ep.backend)
             return
-        kernel, args = advance_call(ep.system, ep.y, ep.members.t_s, n_steps, ep.members.steps_left, ep.monitor,
-                                    None, observe_end=True, tail_bridge_only=True)
+        if self._advance_plan is None:      # the episodes' arrays are the same objects for their life
+            self._advance_plan = advance_plan(ep.system, ep.y, ep.monitor, None, observe_end=True,
+                                              tail_bridge_only=True)
+        kernel, args = planned_call(self._advance_plan, ep.y, ep.members.t_s, n_steps, ep.members.steps_left)
         call = self._kernels.get(kernel)
         if call is None:
             call = self._kernels[kernel] = _FixedTypes(kernel)

@@ -607,16 +607,26 @@ def advance(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.n
 
         advance_cuda(system, y, t, n_steps, steps_left, monitor, history, observe_end, tail_bridge_only)
         return
-    kernel, args = advance_call(system, y, t, n_steps, steps_left, monitor, history, observe_end, tail_bridge_only)
+    kernel, args = planned_call(advance_plan(system, y, monitor, history, observe_end, tail_bridge_only),
+                                y, t, n_steps, steps_left)
     kernel(*args)
 
 
-def advance_call(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.ndarray, monitor: Monitor,
-                 history: History | None = None, observe_end: bool = False, tail_bridge_only: bool = False):
-    """``(kernel, args)`` such that ``kernel(*args)`` is :func:`advance` on
-    the CPU with these arguments: the compiled function it runs and what it
-    passes it (for a caller that calls it on arrays of fixed types again and
-    again)."""
+class AdvancePlan(NamedTuple):
+    """What :func:`advance` on the CPU passes its compiled kernel apart from the
+    states, times and steps of a call: fixed for a batch, its monitor and history."""
+
+    kernel: object              # _advance_queue (one queue) or _advance (one per core)
+    fixed_args: tuple           # dt, tables, kinematics, outputs, lanes and block width
+    n_queues: int
+    tail: bool
+
+
+def advance_plan(system, y: np.ndarray, monitor: Monitor, history: History | None = None,
+                 observe_end: bool = False, tail_bridge_only: bool = False) -> AdvancePlan:
+    """The :class:`AdvancePlan` of :func:`advance` calls on the states ``y``
+    (B, n_state) with these outputs, for a caller that advances the same
+    batch again and again (the closed-loop envs, every control interval)."""
     history, record, tail = advance_outputs(system, y, history, tail_bridge_only)
     S = system.tables
     B = y.shape[0]
@@ -624,10 +634,17 @@ def advance_call(system, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left:
     width = block_width(B, threads)
     # one queue per core, balanced on the steps to take; a block's lanes refill from its queue
     n_queues = min(threads, -(-B // width))
-    queue, queue_start = worker_queues(np.minimum(steps_left, int(n_steps)), n_queues)
-    args = (y, t, int(n_steps), steps_left, float(system.dt_s), S.vehicle, S.bridge, S.effect, S.options,
-            system.kin, monitor.arrays(), history.arrays(), record, observe_end, lanes_of(1 if width == 1 else 2),
-            width)
-    if n_queues == 1:           # one block (a lone member): no thread pool to start or wait for
-        return _advance_queue, (*args, queue, tail)
-    return _advance, (*args, queue, queue_start, tail)
+    fixed = (float(system.dt_s), S.vehicle, S.bridge, S.effect, S.options, system.kin, monitor.arrays(),
+             history.arrays(), record, observe_end, lanes_of(1 if width == 1 else 2), width)
+    # one block (a lone member): no thread pool to start or wait for
+    return AdvancePlan(_advance_queue if n_queues == 1 else _advance, fixed, n_queues, tail)
+
+
+def planned_call(plan: AdvancePlan, y: np.ndarray, t: np.ndarray, n_steps: int, steps_left: np.ndarray):
+    """``(kernel, args)`` such that ``kernel(*args)`` advances ``y`` by ``plan``."""
+    queue, queue_start = worker_queues(np.minimum(steps_left, int(n_steps)), plan.n_queues)
+    head = (y, t, int(n_steps), steps_left, *plan.fixed_args)
+    if plan.n_queues == 1:
+        return plan.kernel, (*head, queue, plan.tail)
+    return plan.kernel, (*head, queue, queue_start, plan.tail)
+
