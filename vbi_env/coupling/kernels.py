@@ -569,6 +569,17 @@ def _grid_cell(x, inv_dx, k0, n):
     return i, f
 
 
+@nb.njit(cache=True, inline="always")
+def segment_at(K, b, v, t):
+    """Index of the travel segment of vehicle ``v`` of member ``b`` that holds
+    time ``t`` (s): the last one starting at or before ``t``, or the first
+    (valid before it) when none does."""
+    k = K.n_seg[b, v] - 1
+    while k > 0 and K.seg_t[b, v, ix(k)] > t:
+        k -= 1
+    return ix(k)
+
+
 @step_kernel
 def vehicle_travel(t, members, K, s_out, v_out, a_out):
     """Front-axle travel (m), speed (m/s) and acceleration (m/s^2) of every
@@ -582,15 +593,12 @@ def vehicle_travel(t, members, K, s_out, v_out, a_out):
     ``exp(g tau) - 1`` is pure round-off).
     """
     nv = s_out.shape[0]
-    n_seg, seg_t, seg_s, seg_v, seg_a, seg_g = K.n_seg, K.seg_t, K.seg_s, K.seg_v, K.seg_a, K.seg_g
+    seg_t, seg_s, seg_v, seg_a, seg_g = K.seg_t, K.seg_s, K.seg_v, K.seg_a, K.seg_g
     for l in range(t.shape[0]):
         b = ix(members[l])
         tl = t[l]
         for v in range(nv):
-            k = n_seg[b, v] - 1
-            while k > 0 and seg_t[b, v, ix(k)] > tl:
-                k -= 1
-            k = ix(k)
+            k = segment_at(K, b, v, tl)
             tau = tl - seg_t[b, v, k]
             g = seg_g[b, v, k]
             v0 = seg_v[b, v, k]

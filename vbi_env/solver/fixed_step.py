@@ -26,7 +26,7 @@ import numpy as np
 
 from ..coupling.kernels import (FRICTION_COULOMB, LANES, coulomb_friction, effect_values, ix, lane_count, lanes_of,
                                 make_stage_work_jit, make_time_part_jit, modal_acceleration, modal_effect, rhs,
-                                step_kernel, time_part)
+                                segment_at, step_kernel, time_part)
 from ..coupling.system import Tables
 from ..errors import ScenarioError
 
@@ -261,15 +261,10 @@ def left_for_good(b, l, tl, S, K, tp):
         elif not x < 0.0:
             return False
     for v in range(V.n_vehicles):
-        last = K.n_seg[b, v] - 1
-        k = last
-        while k > 0 and K.seg_t[b, v, ix(k)] > tl:          # the segment at tl, as vehicle_travel finds it
-            k -= 1
-        while k <= last:
+        for k in range(np.int64(segment_at(K, b, v, tl)), K.n_seg[b, v]):
             j = ix(k)
             if not K.seg_v[b, v, j] > 0.0 or (K.seg_g[b, v, j] == 0.0 and K.seg_a[b, v, j] < 0.0):
                 return False
-            k += 1
     return True
 
 
